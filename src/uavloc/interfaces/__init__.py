@@ -1,0 +1,1 @@
+"""Interfaces to the outside: the command line and its JSON formats."""

@@ -1,0 +1,183 @@
+"""The JSON request and response of ``uavloc chebyshev``.
+
+A request is one JSON object, either with ground radii::
+
+    {"waypoints": [[x, y], ...], "inner": [I, ...], "outer": [O, ...]}
+
+or with raw slant-range samples, turned into annuli by the t interval (8) with the altitude,
+confidence and coverage mode of an optional scenario TOML file (Table I if absent)::
+
+    {"waypoints": [[x, y], ...], "ranges": [[d_1, ..., d_M], ...], "scenario": "paper.toml"}
+
+A relative ``scenario`` path is resolved against the directory of the request file. Each row of
+``ranges`` may hold its own number of samples (at least 2); the t quantile uses that number.
+
+The response::
+
+    {"empty": bool,
+     "relaxed": {"center": [x, y], "radius": r, "status": "optimal", "method": "fast"},
+     "exact": {"center": [x, y], "radius": r, "lower_bound": r_lb},
+     "solve_us": {"relaxed": t, "exact": t},
+     "num_annuli": K}
+
+``center`` and ``radius`` are null when there is nothing to report (empty or unbounded regions).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavloc.errors import InputError
+from uavloc.region import ConfidenceRegion, chebyshev_circle, relaxed_circle
+from uavloc.scenario import Scenario
+from uavloc.sensing import confidence_interval
+
+METHODS = ("fast", "sdp")
+
+
+def _reject_constant(name: str) -> float:
+    raise InputError(f"{name} is not a number JSON allows (NaN and infinities are rejected)")
+
+
+def parse_json(text: str) -> Any:
+    """Parse JSON text, rejecting NaN and infinities, with a one-line error."""
+    try:
+        return json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"invalid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+
+
+def _number_list(obj: dict[str, Any], key: str, count: int | None = None) -> np.ndarray:
+    value = obj[key]
+    if not isinstance(value, list):
+        raise InputError(f'"{key}" must be a list of numbers')
+    for i, v in enumerate(value):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise InputError(f'"{key}"[{i}] must be a number, got {json.dumps(v)}')
+        if not math.isfinite(v):
+            raise InputError(f'"{key}"[{i}] must be finite')
+    arr = np.asarray(value, dtype=float)
+    if count is not None and len(arr) != count:
+        raise InputError(f'"{key}" has {len(arr)} entries but "waypoints" has {count}')
+    return arr
+
+
+def _waypoints(obj: dict[str, Any]) -> np.ndarray:
+    value = obj["waypoints"]
+    if not isinstance(value, list) or not value:
+        raise InputError('"waypoints" must be a non-empty list of [x, y] pairs')
+    rows = []
+    for i, p in enumerate(value):
+        if (
+            not isinstance(p, list)
+            or len(p) != 2
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in p)
+        ):
+            raise InputError(f'"waypoints"[{i}] must be a pair of numbers [x, y], got {json.dumps(p)}')
+        if not all(math.isfinite(v) for v in p):
+            raise InputError(f'"waypoints"[{i}] must be finite')
+        rows.append(p)
+    return np.asarray(rows, dtype=float)
+
+
+def parse_request(obj: Any, base_dir: Path | None = None) -> ConfidenceRegion:
+    """Turn a decoded request object into a region, or raise :class:`InputError` naming the problem."""
+    if not isinstance(obj, dict):
+        raise InputError(f"a request must be a JSON object, got {type(obj).__name__}")
+    if "waypoints" not in obj:
+        raise InputError('the request has no "waypoints"')
+    known = {"waypoints", "inner", "outer", "ranges", "scenario"}
+    unknown = sorted(set(obj) - known)
+    if unknown:
+        raise InputError(f"unknown request key {unknown[0]!r}; expected some of {', '.join(sorted(known))}")
+    waypoints = _waypoints(obj)
+    k = len(waypoints)
+    if "ranges" in obj:
+        if "inner" in obj or "outer" in obj:
+            raise InputError('give either "ranges" or "inner" and "outer", not both')
+        return _region_from_ranges(obj, waypoints, base_dir)
+    if "inner" not in obj or "outer" not in obj:
+        raise InputError('the request needs "inner" and "outer" radii (or "ranges")')
+    if "scenario" in obj:
+        raise InputError('"scenario" applies only to "ranges" requests')
+    inner = _number_list(obj, "inner", k)
+    outer = _number_list(obj, "outer", k)
+    for name, arr in (("inner", inner), ("outer", outer)):
+        bad = np.flatnonzero(arr < 0)
+        if bad.size:
+            raise InputError(f'"{name}"[{bad[0]}] = {arr[bad[0]]:g} is negative')
+    bad = np.flatnonzero(inner > outer)
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(f'annulus {i}: "inner" {inner[i]:g} exceeds "outer" {outer[i]:g}')
+    return ConfidenceRegion(waypoints, inner, outer)
+
+
+def _region_from_ranges(
+    obj: dict[str, Any], waypoints: np.ndarray, base_dir: Path | None
+) -> ConfidenceRegion:
+    scenario = Scenario.paper()
+    if "scenario" in obj:
+        ref = obj["scenario"]
+        if not isinstance(ref, str):
+            raise InputError('"scenario" must be the path of a scenario TOML file')
+        path = Path(ref)
+        if not path.is_absolute() and base_dir is not None:
+            path = base_dir / path
+        scenario = Scenario.load_toml(path)
+    rows = obj["ranges"]
+    if not isinstance(rows, list) or len(rows) != len(waypoints):
+        got = len(rows) if isinstance(rows, list) else type(rows).__name__
+        raise InputError(
+            f'"ranges" must hold one list of samples per waypoint: {len(waypoints)} expected, got {got}'
+        )
+    inner, outer = np.empty(len(rows)), np.empty(len(rows))
+    level = scenario.confidence ** (1.0 / len(rows)) if scenario.coverage == "joint" else scenario.confidence
+    for i, row in enumerate(rows):
+        samples = _number_list({f"ranges[{i}]": row}, f"ranges[{i}]")
+        if len(samples) < 2:
+            raise InputError(f'"ranges"[{i}] has {len(samples)} sample(s); at least 2 are needed')
+        if np.any(samples <= 0):
+            raise InputError(f'"ranges"[{i}] holds a non-positive range; slant ranges are > 0 metres')
+        ci = confidence_interval(samples, scenario.altitude_m, level)
+        inner[i], outer[i] = float(ci.inner_m), float(ci.outer_m)
+    return ConfidenceRegion(waypoints, inner, outer)
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def solve_request(region: ConfidenceRegion, method: str = "fast") -> dict[str, Any]:
+    """Compute the response object for one region."""
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    t0 = time.perf_counter()
+    relaxed = relaxed_circle(region, method)
+    t1 = time.perf_counter()
+    exact = chebyshev_circle(region)
+    t2 = time.perf_counter()
+    empty = exact is None
+    center_ok = exact is not None and math.isfinite(exact.radius_m)
+    return {
+        "empty": empty,
+        "relaxed": {
+            "center": list(relaxed.center_m) if relaxed.center_m is not None and relaxed.ok else None,
+            "radius": _finite_or_none(relaxed.radius_m) if relaxed.ok else None,
+            "status": relaxed.status,
+            "method": method,
+        },
+        "exact": {
+            "center": list(exact.center_m) if center_ok else None,
+            "radius": _finite_or_none(exact.radius_m) if exact is not None else None,
+            "lower_bound": _finite_or_none(exact.lower_bound_m) if exact is not None else None,
+        },
+        "solve_us": {"relaxed": round((t1 - t0) * 1e6, 1), "exact": round((t2 - t1) * 1e6, 1)},
+        "num_annuli": len(region),
+    }

@@ -1,0 +1,393 @@
+"""Exact geometry of the nonconvex region S_n from its circular arcs.
+
+The boundary of ``S_n = {s : I_k <= |s - u_k| <= O_k}`` consists of arcs of its ``<= 2K`` circles
+(outer circles bound it from outside, inner circles from inside). On each circle we find the
+angles where it crosses another circle, split it there, and keep the pieces whose midpoint lies in
+every annulus: those pieces are exactly the boundary arcs (a piece between consecutive crossings is
+either wholly inside the other annuli or wholly outside). Everything else is a finite candidate
+search over these arcs:
+
+* farthest point of ``S_n`` from ``p``: on each arc the point radially opposite ``p`` if it lies on
+  the arc, else an endpoint;
+* projection of ``p`` onto ``S_n``: ``p`` itself if inside, else on each arc the radial point
+  towards ``p`` if it lies on the arc, else an endpoint;
+* Chebyshev (minimum enclosing) circle: an exchange method. Welzl's circle of a finite set of
+  points of ``S_n`` is a lower bound; the exact farthest point of ``S_n`` from its centre gives the
+  upper bound and, when it lies outside, the next point to add. The loop stops when the two bounds
+  agree to rounding; a closed-form solve on the supporting elements (vertices and arcs) finishes
+  the cases where the support lies inside an arc, where point exchange only converges in the limit.
+
+Tolerances: lengths are compared with ``region.tolerance_m = 1e-9 * scale`` (scale = the largest
+outer radius or centre spread), the level at which rounding of squared radii (~1e6 m^2) shows.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from uavloc.region.enclosing import add_point, minimum_enclosing_circle
+
+if TYPE_CHECKING:
+    from uavloc.region.region import ConfidenceRegion
+
+FloatArray = NDArray[np.float64]
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class Circle:
+    """A circle in the ground plane, with how exactly it was found.
+
+    Attributes
+    ----------
+    center_m : tuple of float
+        Centre, metres.
+    radius_m : float
+        Radius, metres. For the exact Chebyshev circle this is the exact farthest distance of the
+        region from ``center_m``, so the circle always encloses the region.
+    lower_bound_m : float
+        A certified lower bound on the optimal radius (the minimum enclosing circle of points of
+        the region); ``radius_m - lower_bound_m`` bounds the error. Equal to ``radius_m`` if exact.
+    iterations : int
+        Exchange iterations used.
+    """
+
+    center_m: tuple[float, float]
+    radius_m: float
+    lower_bound_m: float
+    iterations: int = 0
+
+    @property
+    def gap_m(self) -> float:
+        """Certified optimality gap ``radius_m - lower_bound_m`` (>= 0), metres."""
+        return max(self.radius_m - self.lower_bound_m, 0.0)
+
+
+@dataclass(frozen=True)
+class Arcs:
+    """The boundary arcs of a region, as parallel arrays (one entry per arc).
+
+    Attributes
+    ----------
+    centers_m : numpy.ndarray, shape (A, 2)
+        Centre of each arc's circle, metres.
+    radii_m : numpy.ndarray, shape (A,)
+        Radius of each arc's circle, metres (0 for a region that is a single point).
+    start_rad : numpy.ndarray, shape (A,)
+        Angle where the arc starts, radians in ``[0, 2 pi)``; the arc runs counter-clockwise.
+    span_rad : numpy.ndarray, shape (A,)
+        Angular length in ``[0, 2 pi]``; ``2 pi`` is a full circle.
+    outer : numpy.ndarray of bool, shape (A,)
+        True for arcs of outer circles (region inside), False for inner circles (region outside).
+    annulus : numpy.ndarray of int, shape (A,)
+        Index of the annulus the arc's circle belongs to.
+    """
+
+    centers_m: FloatArray
+    radii_m: FloatArray
+    start_rad: FloatArray
+    span_rad: FloatArray
+    outer: NDArray[np.bool_]
+    annulus: NDArray[np.intp]
+
+    @property
+    def count(self) -> int:
+        """Number of arcs (0 if and only if the region is empty)."""
+        return len(self.radii_m)
+
+    def points_at(self, angles_rad: ArrayLike) -> FloatArray:
+        """Return points on each arc's circle at the given angles (broadcast against arcs)."""
+        a = np.asarray(angles_rad, dtype=float)
+        r = self.radii_m.reshape((-1,) + (1,) * (a.ndim - 1)) if a.ndim else self.radii_m
+        c = self.centers_m.reshape((-1,) + (1,) * (a.ndim - 1) + (2,)) if a.ndim else self.centers_m
+        return c + r[..., None] * np.stack([np.cos(a), np.sin(a)], axis=-1)
+
+    @property
+    def endpoints_m(self) -> FloatArray:
+        """Start and end point of every arc, shape (A, 2, 2): the region's vertices."""
+        ang = np.stack([self.start_rad, self.start_rad + self.span_rad], axis=1)
+        return self.centers_m[:, None, :] + self.radii_m[:, None, None] * np.stack(
+            [np.cos(ang), np.sin(ang)], axis=-1
+        )
+
+    def sample(self, per_arc: int) -> FloatArray:
+        """Return ``per_arc`` evenly spaced points on each arc (endpoints included), shape (A*per_arc, 2)."""
+        frac = np.linspace(0.0, 1.0, per_arc)
+        ang = self.start_rad[:, None] + self.span_rad[:, None] * frac[None, :]
+        pts = self.centers_m[:, None, :] + self.radii_m[:, None, None] * np.stack(
+            [np.cos(ang), np.sin(ang)], axis=-1
+        )
+        return pts.reshape(-1, 2)
+
+    def contains_angle(self, angles_rad: FloatArray) -> NDArray[np.bool_]:
+        """Whether each arc's angle ``angles_rad[i]`` lies on arc ``i``."""
+        return np.mod(angles_rad - self.start_rad, TWO_PI) <= self.span_rad
+
+
+def _empty_arcs() -> Arcs:
+    z = np.zeros(0)
+    return Arcs(np.zeros((0, 2)), z, z, z, np.zeros(0, dtype=bool), np.zeros(0, dtype=np.intp))
+
+
+def _unique_annuli(region: ConfidenceRegion) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.intp]]:
+    """Centres, inner and outer radii with exact duplicates (hovering twice alike) removed."""
+    rows = list(
+        zip(
+            region.centers_m[:, 0].tolist(),
+            region.centers_m[:, 1].tolist(),
+            region.inner_m.tolist(),
+            region.outer_m.tolist(),
+            strict=True,
+        )
+    )
+    keep = list(dict.fromkeys(rows).keys())
+    if len(keep) == len(rows):
+        return region.centers_m, region.inner_m, region.outer_m, np.arange(len(rows), dtype=np.intp)
+    first = {row: i for i, row in reversed(list(enumerate(rows)))}
+    index = np.array([first[row] for row in keep], dtype=np.intp)
+    return region.centers_m[index], region.inner_m[index], region.outer_m[index], index
+
+
+def boundary_arcs(region: ConfidenceRegion) -> Arcs:
+    """Return the arcs that bound ``region`` (no arcs if and only if it is empty or unbounded).
+
+    For each circle, the crossings with the other annuli's circles are sorted and swept: each
+    crossing enters or leaves one constraint, so a cumulative sum from a reference angle counts
+    the violated constraints on every piece. Pieces with count 0 are confirmed by testing their
+    midpoint against every annulus with the region's tolerance, which also absorbs rounding in
+    the order of nearly coincident crossings.
+
+    Identical annuli are merged first, so hovering twice with equal radii adds no duplicate arcs.
+    A region whose smallest outer radius is below the tolerance is treated as the single point
+    under that waypoint (an arc of radius 0), if that point satisfies every other annulus.
+    """
+    tol = region.tolerance_m
+    if len(region) == 0 or not region.is_bounded:
+        return _empty_arcs()
+    centers, inner, outer, first_index = _unique_annuli(region)
+    k = len(centers)
+
+    smallest = int(np.argmin(outer))
+    if outer[smallest] <= tol:
+        point = centers[smallest]
+        if region.contains(point):
+            return Arcs(
+                point[None, :].copy(),
+                np.zeros(1),
+                np.zeros(1),
+                np.zeros(1),
+                np.ones(1, dtype=bool),
+                np.array([first_index[smallest]], dtype=np.intp),
+            )
+        return _empty_arcs()
+
+    # The circles: every finite outer circle, every inner circle of positive radius.
+    has_outer = np.isfinite(outer)
+    has_inner = inner > tol
+    circ_ann = np.concatenate([np.flatnonzero(has_outer), np.flatnonzero(has_inner)])
+    circ_r = np.concatenate([outer[has_outer], inner[has_inner]])
+    circ_outer = np.zeros(len(circ_ann), dtype=bool)
+    circ_outer[: int(has_outer.sum())] = True
+    circ_c = centers[circ_ann]
+    n_circ = len(circ_r)
+
+    # Crossings of circle i with both circles of every other annulus j:
+    # |c_i + r_i e(theta) - c_j|^2 = R_j^2  <=>  cos(theta - phi_ij) = kappa. At phi + beta the
+    # distance to c_j decreases (entering the disk of radius R_j), at phi - beta it increases.
+    diff = circ_c[:, None, :] - centers[None, :, :]  # (C, K, 2)
+    dist = np.hypot(diff[..., 0], diff[..., 1])  # (C, K)
+    phi = np.arctan2(diff[..., 1], diff[..., 0])
+    radii_j = np.stack([np.where(has_inner, inner, np.nan), np.where(has_outer, outer, np.nan)], axis=-1)
+    ri = circ_r[:, None, None]
+    dd = dist[..., None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa = (radii_j[None, :, :] ** 2 - dd**2 - ri**2) / (2.0 * ri * dd)  # (C, K, 2): [inner, outer]
+    own = circ_ann[:, None] == np.arange(k)[None, :]
+    valid = (np.abs(kappa) <= 1.0) & (dd > tol) & ~own[..., None]
+    beta = np.arccos(np.clip(kappa, -1.0, 1.0))
+    ang = np.stack([phi[..., None] + beta, phi[..., None] - beta], axis=-1)  # (C, K, 2, 2): [enter, leave]
+    # Violation change when crossing: entering an outer disk or leaving an inner hole fixes one.
+    delta = np.broadcast_to(np.array([[1.0, -1.0], [-1.0, 1.0]]), ang.shape)
+    # Wrap into [0, 2 pi) (phi +- beta lies in [-2 pi, 2 pi]); invalid crossings sort last as inf.
+    ang = np.where(ang < 0.0, ang + TWO_PI, ang)
+    ang = np.where(valid[..., None], np.where(ang >= TWO_PI, ang - TWO_PI, ang), np.inf).reshape(n_circ, -1)
+    delta = np.where(valid[..., None], delta, 0.0).reshape(n_circ, -1)
+    n_valid = np.sum(valid, axis=(1, 2)) * 2
+
+    # Reference angle per circle: the middle of its widest gap between crossings (0 if none).
+    srt = np.sort(ang, axis=1)
+    width = max(int(n_valid.max()), 1)
+    idx = np.arange(width)
+    has = idx[None, :] < n_valid[:, None]
+    srt = np.where(has, srt[:, :width], 0.0)
+    nxt = np.where(
+        idx[None, :] + 1 < n_valid[:, None], srt[:, np.minimum(idx + 1, width - 1)], srt[:, :1] + TWO_PI
+    )
+    gap = np.where(has, nxt - srt, -1.0)
+    g = np.argmax(gap, axis=1)
+    rowsel = np.arange(n_circ)
+    ref = np.where(n_valid > 0, 0.5 * (srt[rowsel, g] + nxt[rowsel, g]), 0.0)
+
+    # Violations at the reference point (with the tolerance; own annulus excluded).
+    rx = circ_c[:, 0] + circ_r * np.cos(ref)
+    ry = circ_c[:, 1] + circ_r * np.sin(ref)
+    ref_d2 = (rx[:, None] - centers[None, :, 0]) ** 2 + (ry[:, None] - centers[None, :, 1]) ** 2
+    lo2 = np.where(inner > tol, inner - tol, 0.0) ** 2
+    hi2 = (outer + tol) ** 2
+    count0 = np.sum(((ref_d2 < lo2) | (ref_d2 > hi2)) & ~own, axis=1)  # at most one per annulus
+
+    # Sweep counter-clockwise from the reference.
+    rel = ang - ref[:, None]
+    rel = np.where(rel < 0.0, rel + TWO_PI, rel)  # inf stays inf
+    order = np.argsort(rel, axis=1)[:, :width]
+    rel = np.take_along_axis(rel, order, axis=1)
+    counts = count0[:, None] + np.cumsum(np.take_along_axis(delta, order, axis=1), axis=1)
+    piece_end = np.where(idx[None, :] + 1 < n_valid[:, None], rel[:, np.minimum(idx + 1, width - 1)], 0.0)
+    cand = has & (idx[None, :] + 1 < n_valid[:, None]) & (counts < 0.5)
+    rows, cols = np.nonzero(cand)
+    start = ref[rows] + rel[rows, cols]
+    end = ref[rows] + piece_end[rows, cols]
+    # The piece through the reference angle (from the last crossing round to the first), or the
+    # whole circle when it has no crossings.
+    wrap = np.flatnonzero(count0 == 0)
+    last = np.maximum(n_valid[wrap] - 1, 0)
+    w_start = np.where(n_valid[wrap] > 0, ref[wrap] + rel[wrap, last] - TWO_PI, 0.0)
+    w_end = np.where(n_valid[wrap] > 0, ref[wrap] + rel[wrap, 0], TWO_PI)
+    rows = np.concatenate([rows, wrap])
+    start = np.concatenate([start, w_start])
+    end = np.concatenate([end, w_end])
+
+    # Confirm each candidate by its midpoint, with the tolerance.
+    mid = 0.5 * (start + end)
+    px = circ_c[rows, 0] + circ_r[rows] * np.cos(mid)
+    py = circ_c[rows, 1] + circ_r[rows] * np.sin(mid)
+    d2 = (px[:, None] - centers[None, :, 0]) ** 2 + (py[:, None] - centers[None, :, 1]) ** 2
+    inside = np.all((d2 >= lo2) & (d2 <= hi2), axis=1)
+    rows, start, end = rows[inside], start[inside], end[inside]
+    return Arcs(
+        centers_m=circ_c[rows],
+        radii_m=circ_r[rows],
+        start_rad=np.mod(start, TWO_PI),
+        span_rad=end - start,
+        outer=circ_outer[rows],
+        annulus=first_index[circ_ann[rows]].astype(np.intp),
+    )
+
+
+def farthest_point(region: ConfidenceRegion, point_m: ArrayLike) -> tuple[FloatArray, float] | None:
+    """Return the point of ``region`` farthest from ``point_m`` and its distance (None if empty).
+
+    Exact: on every boundary arc the candidate is the point radially opposite ``point_m`` when it
+    lies on the arc, and the arc's endpoints.
+    """
+    arcs = region.arcs
+    if arcs.count == 0:
+        return None
+    p = np.asarray(point_m, dtype=float)
+    v = arcs.centers_m - p
+    vn = np.hypot(v[:, 0], v[:, 1])
+    theta = np.arctan2(v[:, 1], v[:, 0])
+    radial_ok = arcs.contains_angle(theta) & (vn > 0.0)
+    radial_d = np.where(radial_ok, vn + arcs.radii_m, -np.inf)
+    ends = arcs.endpoints_m.reshape(-1, 2)
+    end_d = np.hypot(ends[:, 0] - p[0], ends[:, 1] - p[1])
+    i_end = int(np.argmax(end_d))
+    i_rad = int(np.argmax(radial_d))
+    if radial_d[i_rad] > end_d[i_end]:
+        q = arcs.centers_m[i_rad] + arcs.radii_m[i_rad] * v[i_rad] / vn[i_rad]
+        return q, float(radial_d[i_rad])
+    return ends[i_end].copy(), float(end_d[i_end])
+
+
+def project(region: ConfidenceRegion, point_m: ArrayLike) -> tuple[FloatArray, float] | None:
+    """Return the point of ``region`` nearest to ``point_m`` and its distance (None if empty).
+
+    This is the projection ``P_S(p)`` of the paper, computed exactly: ``p`` itself if it lies in the
+    region, else the nearest candidate on the boundary arcs.
+    """
+    arcs = region.arcs
+    if arcs.count == 0:
+        return None
+    p = np.asarray(point_m, dtype=float)
+    if region.contains(p):
+        return p.copy(), 0.0
+    v = p - arcs.centers_m
+    vn = np.hypot(v[:, 0], v[:, 1])
+    theta = np.arctan2(v[:, 1], v[:, 0])
+    radial_ok = arcs.contains_angle(theta) & (vn > 0.0)
+    radial_d = np.where(radial_ok, np.abs(vn - arcs.radii_m), np.inf)
+    ends = arcs.endpoints_m.reshape(-1, 2)
+    end_d = np.hypot(ends[:, 0] - p[0], ends[:, 1] - p[1])
+    i_end = int(np.argmin(end_d))
+    i_rad = int(np.argmin(radial_d))
+    if radial_d[i_rad] < end_d[i_end]:
+        q = arcs.centers_m[i_rad] + arcs.radii_m[i_rad] * v[i_rad] / vn[i_rad]
+        return q, float(radial_d[i_rad])
+    return ends[i_end].copy(), float(end_d[i_end])
+
+
+def _witnesses(arcs: Arcs, origin: FloatArray) -> list[tuple[float, float]]:
+    """Return points of the region, relative to ``origin``, to start the exchange.
+
+    Every vertex and two more points on every arc, far ones first (the likely support, which
+    keeps Welzl's construction short).
+    """
+    frac = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0])
+    ang = arcs.start_rad[:, None] + arcs.span_rad[:, None] * frac
+    pts = (
+        arcs.centers_m[:, None, :]
+        - origin
+        + arcs.radii_m[:, None, None] * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+    ).reshape(-1, 2)
+    order = np.argsort(-np.linalg.norm(pts - pts.mean(axis=0), axis=1))
+    return [(float(x), float(y)) for x, y in pts[order]]
+
+
+def chebyshev_circle(region: ConfidenceRegion, max_iter: int = 60, rtol: float = 1e-12) -> Circle | None:
+    """Return the exact Chebyshev (minimum enclosing) circle of ``region``, or None if empty.
+
+    The exchange method stops after finitely many steps: the region lies inside every outer disk,
+    so its circle is no larger than any outer radius, and an arc of a larger circle cannot touch it
+    from inside. The circle is therefore supported by vertices, or it is one of the outer circles
+    (whose arcs then carry witness points on it); inner arcs curve away and never support it.
+    An unbounded region (no finite outer radius) gives a circle of infinite radius.
+
+    Parameters
+    ----------
+    region : ConfidenceRegion
+        The region ``S_n``.
+    max_iter : int
+        Cap on exchange iterations (the regions of a mission need one or two).
+    rtol : float
+        Gap between the upper and the lower bound, relative to ``region.length_scale_m``, at which
+        the exchange stops.
+    """
+    if len(region) > 0 and not region.is_bounded:
+        return Circle((math.nan, math.nan), math.inf, math.inf)
+    arcs = region.arcs
+    if arcs.count == 0:
+        return None
+    scale = region.length_scale_m
+    # Welzl runs in coordinates centred on the region, so its predicates round at the region's size.
+    ends = arcs.endpoints_m.reshape(-1, 2)
+    ox, oy = (float(v) for v in 0.5 * (ends.min(axis=0) + ends.max(axis=0)))
+    points = _witnesses(arcs, np.array([ox, oy]))
+    cx, cy, lower = minimum_enclosing_circle(points, scale)
+    best_center, best_radius = (cx + ox, cy + oy), math.inf
+    iterations = 0
+    while iterations < max_iter:
+        iterations += 1
+        far = farthest_point(region, (cx + ox, cy + oy))
+        assert far is not None  # the region is not empty
+        q, dist = far
+        if dist < best_radius:
+            best_center, best_radius = (cx + ox, cy + oy), dist
+        if best_radius - lower <= rtol * scale:
+            break
+        cx, cy, lower = add_point(points, (cx, cy, lower), (float(q[0]) - ox, float(q[1]) - oy), scale)
+    return Circle(best_center, best_radius, min(lower, best_radius), iterations)

@@ -1,0 +1,142 @@
+"""The paper's SDP relaxation + Gaussian sampling recoveries (Sec. IV, [16, Ch. 4.2.2]).
+
+Two places in the paper recover a point of the nonconvex ``S_n`` from an SDP solution by drawing
+Gaussian samples with the SDP's mean and covariance and keeping the best sample that lies in
+``S_n``:
+
+* the position estimate ``p_proj = P_S(s_hat)``: the SDP relaxation of
+  ``min_{p in S} |s_hat - p|^2`` gives ``(p, P)``; samples ``xi ~ N(p, P - p p^T)``; the feasible
+  sample nearest ``s_hat`` wins (:func:`project_by_sampling`);
+* Algorithm 2's extreme point ``s_{n-1}``: samples ``xi ~ N(s, W - s s^T)`` from the relaxed
+  Chebyshev problem (16); the feasible sample farthest from ``s`` wins
+  (:func:`extreme_point_by_sampling`).
+
+Decisions (the paper does not say): the SDP's own mean is the first candidate (it is the exact
+answer when the SDP solution has rank one); if no candidate lies in ``S_n`` the one with the
+smallest constraint violation is returned and ``in_region`` is False. The covariance is whatever
+the solver returns, since only its trace is determined: the exact counterparts in
+:mod:`uavloc.region.exact` avoid that arbitrariness.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from uavloc.region.region import ConfidenceRegion
+from uavloc.region.relaxed import SOLVER_OPTIONS, RelaxedCircle, _scaled
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SampledPoint:
+    """A point recovered by Gaussian sampling.
+
+    Attributes
+    ----------
+    point_m : numpy.ndarray, shape (2,)
+        The chosen candidate, metres.
+    in_region : bool
+        Whether it lies in the region (False only when no candidate did).
+    feasible_samples : int
+        How many of the candidates lay in the region.
+    status : str
+        Status of the SDP behind the samples (``"optimal"`` or the solver's status).
+    solve_s : float
+        Wall time, seconds.
+    """
+
+    point_m: FloatArray
+    in_region: bool
+    feasible_samples: int
+    status: str
+    solve_s: float
+
+
+def _gaussian_candidates(
+    rng: np.random.Generator, mean: FloatArray, cov: FloatArray, count: int
+) -> FloatArray:
+    """``count`` draws of N(mean, cov) after the mean itself; cov is symmetrized and clipped to PSD."""
+    sym = 0.5 * (cov + cov.T)
+    vals, vecs = np.linalg.eigh(sym)
+    root = vecs * np.sqrt(np.clip(vals, 0.0, None))
+    draws = mean + rng.standard_normal((count, 2)) @ root.T
+    return np.vstack([mean[None, :], draws])
+
+
+def _pick(region: ConfidenceRegion, cand: FloatArray, score: FloatArray) -> tuple[FloatArray, bool, int]:
+    """Best candidate (lowest score) in the region, else the one of least violation."""
+    inside = region.contains(cand)
+    if inside.any():
+        idx = np.flatnonzero(inside)
+        return cand[idx[int(np.argmin(score[idx]))]].copy(), True, int(inside.sum())
+    return cand[int(np.argmin(region.max_violation_m(cand)))].copy(), False, 0
+
+
+def project_by_sampling(
+    region: ConfidenceRegion,
+    point_m: ArrayLike,
+    rng: np.random.Generator,
+    num_samples: int = 200,
+    solver: str = "CLARABEL",
+) -> SampledPoint:
+    """The paper's projection of ``point_m`` onto ``region``: SDP relaxation + Gaussian sampling.
+
+    Solves ``min Tr(P) - 2 s_hat.p + |s_hat|^2`` subject to ``[[P, p], [p^T, 1]] >= 0`` and
+    ``I_k^2 <= |u_k|^2 - 2 u_k.p + Tr(P) <= O_k^2`` (centred on ``s_hat`` and scaled), then draws
+    ``num_samples`` points from ``N(p, P - p p^T)``.
+    """
+    import cvxpy as cp
+
+    t0 = time.perf_counter()
+    target = np.asarray(point_m, dtype=float)
+    if len(region) == 0:
+        return SampledPoint(target.copy(), True, 1, "optimal", time.perf_counter() - t0)
+    sc = _scaled(region, origin=target)
+    big = cp.Variable((3, 3), symmetric=True)
+    p_mat, p = big[:2, :2], big[:2, 2]
+    lin = cp.trace(p_mat) - 2.0 * (sc.u @ p)
+    finite = np.isfinite(sc.outer)
+    cons = [big >> 0, big[2, 2] == 1, lin >= sc.a]
+    if np.any(finite):
+        cons.append(lin[np.flatnonzero(finite)] <= sc.b[finite])
+    prob = cp.Problem(cp.Minimize(cp.trace(p_mat)), cons)  # the target is the origin here
+    try:
+        prob.solve(solver=solver, **SOLVER_OPTIONS.get(solver, {}))
+        status = "optimal" if prob.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) else str(prob.status)
+    except cp.error.SolverError as exc:
+        status = f"solver_error: {exc}".splitlines()[0]
+    if status != "optimal":
+        # Nothing to sample from: fall back on the point itself (flagged as not in the region).
+        inside = bool(region.contains(target))
+        return SampledPoint(target.copy(), inside, int(inside), status, time.perf_counter() - t0)
+    mean_s = np.asarray(p.value, dtype=float)
+    cov_s = np.asarray(p_mat.value, dtype=float) - np.outer(mean_s, mean_s)
+    cand = _gaussian_candidates(rng, mean_s * sc.scale + sc.origin, cov_s * sc.scale**2, num_samples)
+    best, inside, count = _pick(region, cand, np.linalg.norm(cand - target, axis=1))
+    return SampledPoint(best, inside, count, status, time.perf_counter() - t0)
+
+
+def extreme_point_by_sampling(
+    region: ConfidenceRegion,
+    relaxed: RelaxedCircle,
+    rng: np.random.Generator,
+    num_samples: int = 200,
+) -> SampledPoint:
+    """Algorithm 2's extreme point ``s_{n-1}``: the feasible sample farthest from the relaxed centre.
+
+    Samples ``N(s, W - s s^T)`` with ``(s, W)`` from the relaxed problem (16) (``relaxed.cov_m2``).
+    """
+    t0 = time.perf_counter()
+    if not relaxed.ok or relaxed.cov_m2 is None or relaxed.center_m is None:
+        center = np.full(2, math.nan) if relaxed.center_m is None else np.asarray(relaxed.center_m)
+        return SampledPoint(center, False, 0, relaxed.status, time.perf_counter() - t0)
+    center = np.asarray(relaxed.center_m, dtype=float)
+    cand = _gaussian_candidates(rng, center, relaxed.cov_m2, num_samples)
+    best, inside, count = _pick(region, cand, -np.linalg.norm(cand - center, axis=1))
+    return SampledPoint(best, inside, count, relaxed.status, time.perf_counter() - t0)

@@ -1,0 +1,381 @@
+"""The simulation scenario: Table I of the paper, with units, derived values and TOML in/out.
+
+Every parameter of the paper's Sec. V lives in :class:`Scenario`; ``Scenario.paper()`` is Table I.
+Values are validated on construction: a bad value raises :class:`~uavloc.errors.ScenarioError`
+whose one-line message names the field and its allowed range.
+
+Decisions where the paper is silent (see ``docs/decisions.md``):
+
+* The paper gives only the last of the ``N_init = 3`` predefined initial waypoints, ``u0 = (0, 50)``.
+  We use ``(100, 0) -> (100, 100) -> (0, 50)``: non-collinear (so ``S_0`` has no mirror image),
+  inside the area, and each leg shorter than the step bound ``V_max * Delta_f = 120 m``.
+* The two-sided interval (8) uses the t quantile at ``(1 + level) / 2`` with ``M - 1`` degrees of
+  freedom, where the paper writes ``t_{1-alpha}``.
+* ``coverage = "per_interval"`` (the paper) gives each interval level ``alpha``; ``"joint"`` gives
+  each of the ``K`` intervals level ``alpha ** (1 / K)`` so that the whole region covers the target
+  with probability ``alpha``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from scipy import stats
+
+from uavloc.errors import ScenarioError
+
+Point = tuple[float, float]
+CoverageMode = Literal["per_interval", "joint"]
+COVERAGE_MODES: tuple[str, ...] = ("per_interval", "joint")
+
+#: The paper's symbols, for error messages and the docs: field name -> symbol in the paper.
+PAPER_SYMBOLS: dict[str, str] = {
+    "altitude_m": "h",
+    "transmit_power_w": "P",
+    "power_gain_db": "beta",
+    "noise_power_dbm": "sigma^2",
+    "waveform_constant": "a",
+    "max_speed_mps": "V_max",
+    "num_waypoints": "N",
+    "samples_per_waypoint": "M",
+    "confidence": "alpha",
+    "flight_time_s": "Delta_f",
+    "area_m": "(L_x, L_y)",
+    "target_m": "p_s",
+    "takeoff_m": "u_0",
+    "initial_waypoints_m": "the N_init initial waypoints",
+    "coverage": "coverage mode",
+}
+_SYMBOL_TO_FIELD = {
+    "h": "altitude_m",
+    "P": "transmit_power_w",
+    "beta": "power_gain_db",
+    "sigma2": "noise_power_dbm",
+    "a": "waveform_constant",
+    "V_max": "max_speed_mps",
+    "vmax": "max_speed_mps",
+    "N": "num_waypoints",
+    "M": "samples_per_waypoint",
+    "alpha": "confidence",
+    "Delta_f": "flight_time_s",
+    "target": "target_m",
+    "takeoff": "takeoff_m",
+}
+
+
+def _label(name: str) -> str:
+    symbol = PAPER_SYMBOLS.get(name)
+    return f"{name} ({symbol})" if symbol and not symbol.startswith("the ") else name
+
+
+def _as_point(name: str, value: Any) -> Point:
+    try:
+        x, y = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ScenarioError(
+            f"{_label(name)} must be a pair of numbers [x, y] in metres, got {value!r}"
+        ) from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise ScenarioError(f"{_label(name)} must be finite, got {value!r}")
+    return (x, y)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Parameters of one localization mission (the paper's Table I and Sec. V).
+
+    Attributes
+    ----------
+    altitude_m : float
+        Flight altitude ``h`` of the UAV above the ground plane, metres. Must be > 0.
+    transmit_power_w : float
+        Transmit power ``P`` of the sensing signal, watts. Must be > 0.
+    power_gain_db : float
+        Power-gain factor ``beta`` (antenna gains, radar cross-section, wavelength), dB.
+    noise_power_dbm : float
+        Received noise power ``sigma^2``, dBm.
+    waveform_constant : float
+        The constant ``a`` of (4), depending on the waveform and the delay estimator. Must be > 0.
+    max_speed_mps : float
+        Maximum flight speed ``V_max``, metres per second. Must be > 0.
+    num_waypoints : int
+        Number ``N`` of planned waypoints after the initial ones. Must be >= 0.
+    samples_per_waypoint : int
+        Number ``M`` of two-way ToA range samples taken while hovering at a waypoint. Must be >= 2
+        (the sample variance (6) needs two).
+    confidence : float
+        Confidence level ``alpha`` of each range interval (7), in (0, 1]. ``alpha = 1`` gives
+        unbounded intervals.
+    flight_time_s : float
+        Flight duration ``Delta_f`` between consecutive waypoints, seconds. Must be > 0.
+    area_m : tuple of float
+        Side lengths ``(L_x, L_y)`` of the rectangular area ``[0, L_x] x [0, L_y]``, metres.
+    target_m : tuple of float
+        Ground position ``p_s`` of the target, metres; must lie in the area. Only the simulator
+        and the known-target planner (Baseline 1) may read it.
+    takeoff_m : tuple of float
+        Take-off point ``u_0``, metres; the last initial waypoint.
+    initial_waypoints_m : tuple of tuple of float
+        The ``N_init`` predefined waypoints flown before planning starts, in flight order; the
+        last must be the take-off point ``u_0``, consecutive ones at most one step apart.
+    coverage : {"per_interval", "joint"}
+        How the per-interval confidence level is set: the paper's ``alpha`` for each interval,
+        or ``alpha ** (1 / K)`` for each of the ``K`` intervals so the region covers with ``alpha``.
+    """
+
+    altitude_m: float = 100.0
+    transmit_power_w: float = 0.5
+    power_gain_db: float = -50.0
+    noise_power_dbm: float = -110.0
+    waveform_constant: float = 1.0
+    max_speed_mps: float = 30.0
+    num_waypoints: int = 15
+    samples_per_waypoint: int = 41
+    confidence: float = 0.99
+    flight_time_s: float = 4.0
+    area_m: Point = (1000.0, 1000.0)
+    target_m: Point = (900.0, 600.0)
+    takeoff_m: Point = (0.0, 50.0)
+    initial_waypoints_m: tuple[Point, ...] = field(default=((100.0, 0.0), (100.0, 100.0), (0.0, 50.0)))
+    coverage: CoverageMode = "per_interval"
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        for name in (
+            "altitude_m",
+            "transmit_power_w",
+            "power_gain_db",
+            "noise_power_dbm",
+            "waveform_constant",
+            "max_speed_mps",
+            "confidence",
+            "flight_time_s",
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ScenarioError(f"{_label(name)} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise ScenarioError(f"{_label(name)} must be finite, got {value!r}")
+            set_(self, name, float(value))
+        for name in ("num_waypoints", "samples_per_waypoint"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or (
+                not isinstance(value, (int, np.integer))
+                and not (isinstance(value, float) and value.is_integer())
+            ):
+                raise ScenarioError(f"{_label(name)} must be an integer, got {value!r}")
+            set_(self, name, int(value))
+        positive = ("altitude_m", "transmit_power_w", "waveform_constant", "max_speed_mps", "flight_time_s")
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ScenarioError(f"{_label(name)} = {getattr(self, name)!r} must be > 0")
+        if not 0.0 < self.confidence <= 1.0:
+            raise ScenarioError(
+                f"{_label('confidence')} = {self.confidence!r} is outside the allowed range (0, 1]"
+            )
+        if self.samples_per_waypoint < 2:
+            raise ScenarioError(
+                f"{_label('samples_per_waypoint')} = {self.samples_per_waypoint} must be >= 2 "
+                "(the sample variance needs two samples)"
+            )
+        if self.num_waypoints < 0:
+            raise ScenarioError(f"{_label('num_waypoints')} = {self.num_waypoints} must be >= 0")
+        if self.coverage not in COVERAGE_MODES:
+            raise ScenarioError(f"coverage = {self.coverage!r} must be one of {', '.join(COVERAGE_MODES)}")
+        area = _as_point("area_m", self.area_m)
+        if area[0] <= 0 or area[1] <= 0:
+            raise ScenarioError(f"{_label('area_m')} = {list(area)} must have both sides > 0")
+        set_(self, "area_m", area)
+        for name in ("target_m", "takeoff_m"):
+            point = _as_point(name, getattr(self, name))
+            self._check_in_area(name, point)
+            set_(self, name, point)
+        try:
+            raw = list(self.initial_waypoints_m)
+        except TypeError:
+            raise ScenarioError("initial_waypoints_m must be a list of [x, y] pairs in metres") from None
+        if not raw:
+            raise ScenarioError(
+                "initial_waypoints_m must hold at least one waypoint (the last is the take-off point)"
+            )
+        initial = tuple(_as_point(f"initial_waypoints_m[{i}]", p) for i, p in enumerate(raw))
+        for i, point in enumerate(initial):
+            self._check_in_area(f"initial_waypoints_m[{i}]", point)
+        if math.dist(initial[-1], self.takeoff_m) > 1e-9:
+            raise ScenarioError(
+                f"initial_waypoints_m ends at {list(initial[-1])} but must end at the take-off point "
+                f"takeoff_m = {list(self.takeoff_m)}"
+            )
+        for i in range(1, len(initial)):
+            leg = math.dist(initial[i - 1], initial[i])
+            if leg > self.step_m + 1e-9:
+                raise ScenarioError(
+                    f"initial_waypoints_m[{i - 1}] -> [{i}] is {leg:.1f} m, longer than the step bound "
+                    f"V_max * Delta_f = {self.step_m:g} m"
+                )
+        set_(self, "initial_waypoints_m", initial)
+
+    def _check_in_area(self, name: str, point: Point) -> None:
+        lx, ly = self.area_m
+        if not (0.0 <= point[0] <= lx and 0.0 <= point[1] <= ly):
+            raise ScenarioError(
+                f"{_label(name)} = {list(point)} is outside the area [0, {lx:g}] x [0, {ly:g}] m"
+            )
+
+    # ----------------------------------------------------------------- construction
+    @classmethod
+    def paper(cls) -> Scenario:
+        """Return the scenario of the paper's Sec. V and Table I."""
+        return cls()
+
+    def replace(self, **changes: Any) -> Scenario:
+        """Return a copy with some fields changed (validated like a new scenario)."""
+        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
+        if unknown:
+            raise ScenarioError(_unknown_keys_message(unknown))
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Scenario:
+        """Build a scenario from a mapping of field names (missing fields take Table I values)."""
+        if not isinstance(data, Mapping):
+            raise ScenarioError(f"a scenario must be a table of parameters, got {type(data).__name__}")
+        unknown = set(data) - {f.name for f in dataclasses.fields(cls)}
+        if unknown:
+            raise ScenarioError(_unknown_keys_message(unknown))
+        return cls(**dict(data))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the fields as plain TOML/JSON-friendly values (lists for points)."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name == "initial_waypoints_m":
+                value = [list(p) for p in value]
+            elif isinstance(value, tuple):
+                value = list(value)
+            out[f.name] = value
+        return out
+
+    @classmethod
+    def load_toml(cls, path: str | Path) -> Scenario:
+        """Read a scenario from a TOML file: top-level keys or a ``[scenario]`` table."""
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ScenarioError(f"scenario file {str(path)!r} does not exist") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ScenarioError(f"cannot read scenario file {str(path)!r}: {exc}") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"scenario file {str(path)!r} is not valid TOML: {exc}") from None
+        if "scenario" in data and isinstance(data["scenario"], dict):
+            data = data["scenario"]
+        try:
+            return cls.from_dict(data)
+        except ScenarioError as exc:
+            raise ScenarioError(f"{path}: {exc}") from None
+
+    def save_toml(self, path: str | Path) -> None:
+        """Write the scenario as a TOML file with one key per field."""
+        import tomli_w
+
+        Path(path).write_text(tomli_w.dumps(self.to_dict()), encoding="utf-8")
+
+    def digest(self) -> str:
+        """Return a short stable hash of the parameters (identifies the scenario in studies)."""
+        canonical = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(canonical.encode()).hexdigest()[:16]
+
+    # ----------------------------------------------------------------- derived values
+    @property
+    def noise_power_w(self) -> float:
+        """Receiver noise power ``sigma^2`` in watts (``-110 dBm = 1e-14 W``)."""
+        return 10.0 ** ((self.noise_power_dbm - 30.0) / 10.0)
+
+    @property
+    def power_gain(self) -> float:
+        """Power-gain factor ``beta`` as a linear ratio (``-50 dB = 1e-5``)."""
+        return 10.0 ** (self.power_gain_db / 10.0)
+
+    @property
+    def eta_per_m(self) -> float:
+        """``eta = sqrt(a sigma^2 / (beta P))`` in 1/m: the range noise std is ``eta d^2`` (4)."""
+        return math.sqrt(
+            self.waveform_constant * self.noise_power_w / (self.power_gain * self.transmit_power_w)
+        )
+
+    @property
+    def step_m(self) -> float:
+        """Largest distance between consecutive waypoints, ``V_max * Delta_f``, metres."""
+        return self.max_speed_mps * self.flight_time_s
+
+    @property
+    def num_initial(self) -> int:
+        """Number ``N_init`` of predefined initial waypoints."""
+        return len(self.initial_waypoints_m)
+
+    @property
+    def num_annuli(self) -> int:
+        """Number ``K = N_init + N`` of range intervals a full mission collects."""
+        return self.num_initial + self.num_waypoints
+
+    @property
+    def interval_level(self) -> float:
+        """Confidence level of each range interval: ``alpha`` or, in joint mode, ``alpha ** (1/K)``."""
+        if self.coverage == "joint":
+            return self.confidence ** (1.0 / self.num_annuli)
+        return self.confidence
+
+    @cached_property
+    def t_quantile(self) -> float:
+        """Two-sided critical t value of (8): quantile ``(1 + level) / 2`` with ``M - 1`` dof."""
+        return t_critical(self.interval_level, self.samples_per_waypoint)
+
+    @property
+    def expected_coverage(self) -> float:
+        """Probability that the full region ``S_N`` contains the target, ``level ** K``."""
+        return self.interval_level**self.num_annuli
+
+    @property
+    def area_box(self) -> tuple[float, float, float, float]:
+        """The area as ``(x_min, y_min, x_max, y_max)`` in metres."""
+        return (0.0, 0.0, self.area_m[0], self.area_m[1])
+
+
+def t_critical(level: float, num_samples: int) -> float:
+    """Return the two-sided critical t value for a ``level`` interval from ``num_samples`` samples.
+
+    Parameters
+    ----------
+    level : float
+        Confidence level in (0, 1]; 1 gives ``inf``.
+    num_samples : int
+        Number of samples ``M >= 2``; the t distribution has ``M - 1`` degrees of freedom.
+    """
+    if not 0.0 < level <= 1.0:
+        raise ScenarioError(f"confidence level {level!r} is outside the allowed range (0, 1]")
+    if num_samples < 2:
+        raise ScenarioError(f"{num_samples} range samples given; at least 2 are needed for a t interval")
+    if level == 1.0:
+        return math.inf
+    return float(stats.t.ppf(0.5 * (1.0 + level), num_samples - 1))
+
+
+def _unknown_keys_message(unknown: set[str]) -> str:
+    parts = []
+    for key in sorted(unknown):
+        hint = _SYMBOL_TO_FIELD.get(key)
+        parts.append(f"{key!r} (did you mean {hint!r}?)" if hint else repr(key))
+    valid = ", ".join(f.name for f in dataclasses.fields(Scenario))
+    return f"unknown scenario key {', '.join(parts)}; valid keys: {valid}"

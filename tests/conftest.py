@@ -1,0 +1,35 @@
+"""Shared fixtures: seeded generators and regions of the paper's model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, settings
+
+from uavloc.scenario import Scenario
+from uavloc.synthetic import random_region
+
+settings.register_profile(
+    "uavloc", deadline=None, max_examples=60, suppress_health_check=[HealthCheck.too_slow], derandomize=True
+)
+settings.load_profile("uavloc")
+
+
+@pytest.fixture
+def paper() -> Scenario:
+    return Scenario.paper()
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20261212)
+
+
+def paper_regions(seed: int, count: int, sizes: tuple[int, int] = (2, 18)):
+    """Regions of the paper's model with a random number of annuli in ``sizes`` (inclusive)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(count):
+        k = int(rng.integers(sizes[0], sizes[1] + 1))
+        out.append(random_region(rng, num_annuli=k))
+    return out

@@ -1,0 +1,158 @@
+"""`uavloc chebyshev`: the JSON contract, batch mode and one-line errors with exit status 2."""
+
+import io
+import json
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uavloc.interfaces.cli import main
+from uavloc.region import ConfidenceRegion, chebyshev_circle, relaxed_fast
+from uavloc.scenario import Scenario
+from uavloc.sensing import confidence_interval, sample_ranges
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def run(args, capsys):
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_example_region_contract(capsys):
+    code, out, err = run(["chebyshev", EXAMPLES / "region.json"], capsys)
+    assert code == 0 and err == ""
+    res = json.loads(out)
+    assert set(res) >= {"empty", "relaxed", "exact", "solve_us"}
+    assert set(res["relaxed"]) >= {"center", "radius", "status"} and set(res["exact"]) >= {"center", "radius"}
+    assert set(res["solve_us"]) == {"relaxed", "exact"}
+    req = json.loads((EXAMPLES / "region.json").read_text())
+    region = ConfidenceRegion.from_annuli(req["waypoints"], req["inner"], req["outer"])
+    assert res["empty"] is False and res["relaxed"]["status"] == "optimal"
+    assert res["exact"]["radius"] == pytest.approx(chebyshev_circle(region).radius_m, rel=1e-12)
+    assert res["relaxed"]["radius"] == pytest.approx(relaxed_fast(region).radius_m, rel=1e-12)
+    assert res["relaxed"]["radius"] >= res["exact"]["radius"]
+
+
+def test_method_sdp_agrees_with_fast(capsys):
+    fast = json.loads(run(["chebyshev", EXAMPLES / "region.json"], capsys)[1])
+    code, out, _ = run(["chebyshev", EXAMPLES / "region.json", "--method", "sdp"], capsys)
+    sdp = json.loads(out)
+    assert code == 0 and sdp["relaxed"]["method"] == "sdp"
+    assert sdp["relaxed"]["radius"] == pytest.approx(fast["relaxed"]["radius"], rel=1e-6)
+    assert math.dist(sdp["relaxed"]["center"], fast["relaxed"]["center"]) <= 1e-6 * fast["relaxed"]["radius"]
+
+
+def test_ranges_request_with_relative_scenario(tmp_path, capsys):
+    sc = Scenario.paper().replace(confidence=0.9, altitude_m=80.0)
+    (tmp_path / "sub").mkdir()
+    sc.save_toml(tmp_path / "sub" / "s.toml")
+    waypoints = [[0, 0], [300, 0], [0, 300]]
+    ranges = sample_ranges(np.random.default_rng(0), waypoints, [150.0, 120.0], sc).tolist()
+    ranges[2] = ranges[2][:10]  # rows may differ in length
+    req = {"waypoints": waypoints, "ranges": ranges, "scenario": "sub/s.toml"}
+    path = tmp_path / "req.json"
+    path.write_text(json.dumps(req))
+    code, out, err = run(["chebyshev", path], capsys)
+    assert code == 0, err
+    res = json.loads(out)
+    assert res["empty"] is False
+    inner, outer = [], []
+    for row in ranges:
+        ci = confidence_interval(np.array(row), 80.0, 0.9)
+        inner.append(float(ci.inner_m))
+        outer.append(float(ci.outer_m))
+    region = ConfidenceRegion.from_annuli(req["waypoints"], inner, outer)
+    assert res["exact"]["radius"] == pytest.approx(chebyshev_circle(region).radius_m, rel=1e-12)
+
+
+def test_empty_region_is_a_result_and_stdin_works(capsys, monkeypatch):
+    req = {"waypoints": [[0, 0], [10, 0]], "inner": [0, 0], "outer": [3, 3]}
+    monkeypatch.setattr(sys, "stdin", io.StringIO(json.dumps(req)))
+    code, out, _err = run(["chebyshev", "-"], capsys)
+    res = json.loads(out)
+    assert code == 0 and res["empty"] is True
+    assert res["exact"]["radius"] is None and res["relaxed"]["status"] == "infeasible"
+
+
+BAD = [
+    ("{not json", "invalid JSON"),
+    ('{"waypoints": [[0, 0]], "inner": [NaN], "outer": [1]}', "NaN"),
+    ('{"waypoints": [[0, 0]], "inner": [0], "outer": [Infinity]}', "Infinity"),
+    (
+        '{"waypoints": [[0, 0], [1, 1]], "inner": [0], "outer": [1, 1]}',
+        '"inner" has 1 entries but "waypoints" has 2',
+    ),
+    ('{"waypoints": [[0, 0]], "inner": [-1], "outer": [1]}', "negative"),
+    ('{"waypoints": [[0, 0]], "inner": [2], "outer": [1]}', 'annulus 0: "inner" 2 exceeds "outer" 1'),
+    ('{"waypoints": [[0, "a"]], "inner": [0], "outer": [1]}', '"waypoints"[0] must be a pair of numbers'),
+    ('{"waypoints": [[0, 0]]}', 'needs "inner" and "outer"'),
+    ("[1, 2]", "must be a JSON object"),
+    ('{"waypoints": [[0, 0]], "ranges": [[100]]}', "at least 2 are needed"),
+    ('{"waypoints": [[0, 0]], "ranges": [[100, 101]], "scenario": "missing.toml"}', "does not exist"),
+    ('{"waypoints": [[0, 0]], "inner": [0], "outer": [1], "extra": 1}', "unknown request key 'extra'"),
+]
+
+
+@pytest.mark.parametrize(("text", "fragment"), BAD)
+def test_malformed_input_exits_2_with_one_line(tmp_path, capsys, text, fragment):
+    path = tmp_path / "bad.json"
+    path.write_text(text)
+    code, out, err = run(["chebyshev", path], capsys)
+    assert code == 2 and out == ""
+    assert err.startswith("error: ") and err.count("\n") == 1 and fragment in err, err
+
+
+def test_batch_answers_every_line_and_flags_bad_ones(tmp_path, capsys):
+    good = json.loads((EXAMPLES / "region.json").read_text())
+    lines = [
+        json.dumps(good),
+        BAD[3][0],
+        "",
+        json.dumps({**good, "inner": [0] * len(good["inner"])}),
+        "{oops",
+    ]
+    path = tmp_path / "b.jsonl"
+    path.write_text("\n".join(lines) + "\n")
+    code, out, err = run(["chebyshev", "--batch", path], capsys)
+    rows = [json.loads(line) for line in out.splitlines()]
+    assert [r["line"] for r in rows] == [1, 2, 4, 5]
+    assert "error" not in rows[0] and "error" not in rows[2]
+    assert '"inner" has 1 entries' in rows[1]["error"] and "invalid JSON" in rows[3]["error"]
+    assert rows[2]["relaxed"]["radius"] >= rows[0]["relaxed"]["radius"]  # dropping inner bounds relaxes
+    assert code == 2 and err.count("\n") == 1 and "2 request line(s) were invalid" in err
+
+
+def test_missing_file_bad_method_and_unknown_option(capsys):
+    for args, fragment in (
+        (["chebyshev", "nope.json"], "does not exist"),
+        (["chebyshev", EXAMPLES / "region.json", "--method", "newton"], "--method must be one of fast, sdp"),
+        (["chebyshev", "--bogus"], "No such option"),
+        (["chebyshev"], "Missing argument"),
+    ):
+        code, _out, err = run(args, capsys)
+        assert code == 2 and err.startswith("error: ") and err.count("\n") == 1 and fragment in err, err
+
+
+@pytest.mark.skipif(shutil.which("uavloc") is None, reason="console script not installed")
+def test_console_script_end_to_end():
+    ok = subprocess.run(
+        ["uavloc", "chebyshev", str(EXAMPLES / "regions.jsonl"), "--batch"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert ok.returncode == 0 and len(ok.stdout.splitlines()) == 5
+    bad = subprocess.run(
+        [sys.executable, "-m", "uavloc", "chebyshev", "missing.json"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "Traceback" not in bad.stderr

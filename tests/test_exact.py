@@ -1,0 +1,203 @@
+"""Exact geometry of S_n: hand-solved cases, dense sampling and invariances."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from conftest import paper_regions
+from uavloc.region import ConfidenceRegion, chebyshev_circle, farthest_point, project
+from uavloc.region.enclosing import minimum_enclosing_circle
+
+REL = 1e-9  # "exact" means to ~1e-9 relative: the rounding of squared radii of ~1e6 m^2
+
+
+def _dense_points(region, rng, count=20000):
+    """Points of the region: its boundary arcs, densely, plus rejection samples of its interior."""
+    arcs = region.arcs
+    pts = [arcs.sample(200)]
+    lo = arcs.sample(50).min(axis=0)
+    hi = arcs.sample(50).max(axis=0)
+    cand = rng.uniform(lo, hi, (count, 2))
+    pts.append(cand[region.contains(cand, tol_m=0.0)])
+    return np.vstack(pts)
+
+
+def test_single_disk_and_annulus():
+    disk = ConfidenceRegion.from_annuli([[3.0, -2.0]], [0.0], [5.0])
+    c = chebyshev_circle(disk)
+    assert c.center_m == pytest.approx((3.0, -2.0), abs=1e-12) and c.radius_m == pytest.approx(5.0, rel=1e-14)
+    ring = ConfidenceRegion.from_annuli([[3.0, -2.0]], [4.0], [5.0])
+    c = chebyshev_circle(ring)
+    assert c.center_m == pytest.approx((3.0, -2.0), abs=1e-9) and c.radius_m == pytest.approx(5.0, rel=1e-12)
+
+
+def test_lens_of_two_equal_disks():
+    # Half-chord a = sqrt(r^2 - D^2/4) exceeds the half-width r - D/2: the circle is on the chord.
+    r, d = 5.0, 6.0
+    lens = ConfidenceRegion.from_annuli([[0.0, 0.0], [d, 0.0]], [0.0, 0.0], [r, r])
+    c = chebyshev_circle(lens)
+    assert c.radius_m == pytest.approx(math.sqrt(r * r - d * d / 4), rel=1e-12)
+    assert c.center_m == pytest.approx((3.0, 0.0), abs=1e-12)
+    assert c.gap_m <= 1e-12
+
+
+def test_reuleaux_like_intersection_of_three_disks():
+    # Three unit-distance centres on an equilateral triangle, radius = side: a Reuleaux triangle,
+    # whose circumscribed circle passes through the three centres (vertices of the region).
+    side = 2.0
+    centers = np.array([[0.0, 0.0], [side, 0.0], [side / 2, side * math.sqrt(3) / 2]])
+    reg = ConfidenceRegion.from_annuli(centers, [0, 0, 0], [side] * 3)
+    c = chebyshev_circle(reg)
+    assert c.radius_m == pytest.approx(side / math.sqrt(3), rel=1e-12)
+    assert c.center_m == pytest.approx(tuple(centers.mean(axis=0)), abs=1e-12)
+
+
+def test_two_mirror_pieces():
+    # Two thin annuli centred at (+-3, 0), radius 5 +- 0.1: pieces near (0, +-4). The circle holds both.
+    reg = ConfidenceRegion.from_annuli([[-3.0, 0.0], [3.0, 0.0]], [4.9, 4.9], [5.1, 5.1])
+    top = math.sqrt(5.1**2 - 9.0)  # outer-outer vertex on the y axis
+    c = chebyshev_circle(reg)
+    assert c.center_m == pytest.approx((0.0, 0.0), abs=1e-9)
+    assert c.radius_m == pytest.approx(top, rel=1e-12)
+    assert reg.arcs.count == 8  # four arcs per piece
+
+
+def test_point_region_and_empty():
+    point = ConfidenceRegion.from_annuli([[0.0, 0.0], [0.0, 0.0]], [0.0, 0.0], [0.0, 1.0])
+    c = chebyshev_circle(point)
+    assert c.radius_m == 0.0 and c.center_m == (0.0, 0.0)
+    assert chebyshev_circle(ConfidenceRegion.from_annuli([[0, 0], [5, 0]], [0, 0], [1, 1])) is None
+
+
+def test_projection_and_farthest_by_hand():
+    disk = ConfidenceRegion.from_annuli([[0.0, 0.0]], [0.0], [2.0])
+    q, dist = project(disk, [5.0, 0.0])
+    assert q == pytest.approx([2.0, 0.0]) and dist == pytest.approx(3.0)
+    q, dist = project(disk, [0.5, 0.5])
+    assert q == pytest.approx([0.5, 0.5]) and dist == 0.0
+    q, dist = farthest_point(disk, [1.0, 0.0])
+    assert q == pytest.approx([-2.0, 0.0]) and dist == pytest.approx(3.0)
+    ring = ConfidenceRegion.from_annuli([[0.0, 0.0]], [1.0], [2.0])
+    q, dist = project(ring, [0.25, 0.0])  # inside the hole: nearest is the inner circle
+    assert q == pytest.approx([1.0, 0.0]) and dist == pytest.approx(0.75)
+
+
+def test_welzl_matches_brute_force():
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        pts = rng.normal(size=(int(rng.integers(1, 12)), 2))
+        cx, cy, r = minimum_enclosing_circle([tuple(p) for p in pts])
+        assert np.all(np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) <= r * (1 + 1e-12) + 1e-12)
+        # brute force over pairs and triples
+        best = math.inf
+        from itertools import combinations
+
+        from uavloc.region.enclosing import circle_three, circle_two
+
+        cands = [circle_two(a, b) for a, b in combinations(map(tuple, pts), 2)]
+        cands += [circle_three(a, b, c) for a, b, c in combinations(map(tuple, pts), 3)]
+        for qx, qy, qr in cands or [(pts[0][0], pts[0][1], 0.0)]:
+            if np.all(np.hypot(pts[:, 0] - qx, pts[:, 1] - qy) <= qr * (1 + 1e-9) + 1e-12):
+                best = min(best, qr)
+        assert r == pytest.approx(best, rel=1e-9, abs=1e-12)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_exact_circle_encloses_dense_samples_and_touches(seed):
+    rng = np.random.default_rng(100 + seed)
+    for region, _ in paper_regions(seed, 25):
+        c = chebyshev_circle(region)
+        if c is None:
+            assert region.is_empty
+            continue
+        pts = _dense_points(region, rng)
+        assert len(pts) > 0 and np.all(region.contains(pts))
+        dist = np.hypot(pts[:, 0] - c.center_m[0], pts[:, 1] - c.center_m[1])
+        tol = REL * region.length_scale_m
+        assert dist.max() <= c.radius_m + tol  # encloses
+        # touches: the exact farthest point is on the circle and in the region
+        q, far = farthest_point(region, c.center_m)
+        assert far == pytest.approx(c.radius_m, abs=tol) and region.contains(q)
+        # optimal: the certified lower bound (a circle of points of S) matches to 1e-9
+        assert c.gap_m <= tol
+        # and no sampled point set needs a larger circle than the exact one
+        assert (
+            minimum_enclosing_circle([tuple(p) for p in pts[:: max(1, len(pts) // 400)]])[2]
+            <= c.radius_m + tol
+        )
+
+
+@pytest.mark.parametrize("seed", [4, 5])
+def test_projection_and_farthest_against_dense_samples(seed):
+    rng = np.random.default_rng(seed)
+    for region, target in paper_regions(seed, 15):
+        if region.is_empty:
+            continue
+        pts = _dense_points(region, rng)
+        for p in (target + rng.normal(0, 200, 2), rng.uniform(0, 1000, 2)):
+            q, dist = project(region, p)
+            assert region.contains(q)
+            assert dist == pytest.approx(float(np.hypot(*(q - p))), abs=1e-9)
+            assert dist <= np.hypot(pts[:, 0] - p[0], pts[:, 1] - p[1]).min() + 1e-9 * region.length_scale_m
+            q, far = farthest_point(region, p)
+            assert region.contains(q)
+            assert far >= np.hypot(pts[:, 0] - p[0], pts[:, 1] - p[1]).max() - 1e-9 * region.length_scale_m
+
+
+def test_boundary_arcs_lie_on_the_boundary():
+    rng = np.random.default_rng(8)
+    for region, _ in paper_regions(8, 10):
+        if region.is_empty:
+            continue
+        arcs = region.arcs
+        frac = rng.uniform(0, 1, arcs.count)
+        ang = arcs.start_rad + frac * arcs.span_rad
+        pts = arcs.centers_m + arcs.radii_m[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])
+        assert np.all(region.contains(pts))
+        # one step across the arc (away from the region side) leaves the region
+        normal = np.column_stack([np.cos(ang), np.sin(ang)]) * np.where(arcs.outer, 1.0, -1.0)[:, None]
+        step = 1e-6 * region.length_scale_m
+        assert not np.any(region.contains(pts + step * normal, tol_m=0.0))
+
+
+# ------------------------------------------------------------------ invariances (hypothesis)
+_coord = st.floats(-50, 50, allow_nan=False)
+
+
+@st.composite
+def small_regions(draw):
+    k = draw(st.integers(1, 5))
+    centers = [[draw(_coord), draw(_coord)] for _ in range(k)]
+    outer = [draw(st.floats(20, 120)) for _ in range(k)]
+    inner = [o * draw(st.sampled_from([0.0, 0.0, 0.3, 0.6, 0.9])) for o in outer]
+    return ConfidenceRegion.from_annuli(centers, inner, outer)
+
+
+def _rotate(region, angle, shift):
+    c, s = math.cos(angle), math.sin(angle)
+    rot = np.array([[c, -s], [s, c]])
+    return ConfidenceRegion(region.centers_m @ rot.T + shift, region.inner_m, region.outer_m), rot
+
+
+@given(small_regions(), st.floats(0, 2 * math.pi), st.floats(-1e3, 1e3), st.floats(-1e3, 1e3))
+def test_exact_circle_is_invariant_under_rigid_motion(region, angle, dx, dy):
+    moved, rot = _rotate(region, angle, np.array([dx, dy]))
+    a, b = chebyshev_circle(region), chebyshev_circle(moved)
+    assert (a is None) == (b is None) or min(a.radius_m if a else 1, b.radius_m if b else 1) < 1e-6
+    if a is not None and b is not None:
+        assert b.radius_m == pytest.approx(a.radius_m, rel=1e-7, abs=1e-7)
+        assert np.asarray(b.center_m) == pytest.approx(
+            rot @ np.asarray(a.center_m) + [dx, dy], abs=1e-6 * 1e3
+        )
+
+
+@given(small_regions(), st.floats(-50, 50), st.floats(-50, 50), st.floats(5, 100), st.floats(0, 0.9))
+def test_adding_an_annulus_never_enlarges_the_exact_radius(region, x, y, outer, inner_frac):
+    grown = region.with_annulus([x, y], inner_frac * outer, outer)
+    a, b = chebyshev_circle(region), chebyshev_circle(grown)
+    if b is not None:
+        assert a is not None
+        assert b.radius_m <= a.radius_m * (1 + 1e-9) + 1e-9

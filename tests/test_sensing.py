@@ -1,0 +1,126 @@
+import numpy as np
+import pytest
+from scipy import stats
+
+from uavloc.errors import InputError
+from uavloc.region import ConfidenceRegion
+from uavloc.sensing import (
+    confidence_interval,
+    ground_radius_m,
+    noise_std_m,
+    predicted_outer_model_m,
+    predicted_outer_paper_m,
+    sample_ranges,
+    slant_range_m,
+)
+
+
+def test_slant_range_and_noise(paper):
+    d = slant_range_m([[0.0, 50.0], [900.0, 600.0]], paper.target_m, paper.altitude_m)
+    assert d[0] == pytest.approx(np.sqrt(100**2 + 900**2 + 550**2))
+    assert d[1] == pytest.approx(100.0)
+    sigma = noise_std_m(d, paper.eta_per_m)
+    # MATH-NOTES: ~50 m at take-off, 0.45 m directly above the target
+    assert sigma[0] == pytest.approx(50.0, rel=0.02)
+    assert sigma[1] == pytest.approx(0.4472, rel=1e-3)
+
+
+def test_samples_are_seeded_and_follow_the_model(paper):
+    w = np.array([[0.0, 50.0], [700.0, 500.0]])
+    a = sample_ranges(np.random.default_rng(3), w, paper.target_m, paper, num_samples=20000)
+    b = sample_ranges(np.random.default_rng(3), w, paper.target_m, paper, num_samples=20000)
+    assert np.array_equal(a, b)
+    d = slant_range_m(w, paper.target_m, paper.altitude_m)
+    sigma = noise_std_m(d, paper.eta_per_m)
+    # mean within 5 standard errors, std within 3% (20,000 samples: se of std ~0.5%)
+    assert np.all(np.abs(a.mean(axis=1) - d) < 5 * sigma / np.sqrt(20000))
+    assert np.allclose(a.std(axis=1, ddof=1), sigma, rtol=0.03)
+
+
+def test_interval_formula_by_hand():
+    samples = np.array([101.0, 103.0, 102.0, 104.0, 100.0])
+    ci = confidence_interval(samples, altitude_m=10.0, level=0.9)
+    mean, s = 102.0, np.sqrt(2.5)
+    half = stats.t.ppf(0.95, 4) * s / np.sqrt(5)
+    assert float(ci.mean_m) == pytest.approx(mean)
+    assert float(ci.slant_inner_m) == pytest.approx(mean - half)
+    assert float(ci.slant_outer_m) == pytest.approx(mean + half)
+    assert float(ci.inner_m) == pytest.approx(np.sqrt((mean - half) ** 2 - 100.0))
+    assert float(ci.outer_m) == pytest.approx(np.sqrt((mean + half) ** 2 - 100.0))
+
+
+def test_clamping_at_altitude_never_gives_nan():
+    # Inner bound below h -> inner radius 0; both below h -> outer radius 0 too.
+    ci = confidence_interval(
+        np.array([[99.0, 101.5, 100.2, 100.4], [98.0, 98.2, 98.1, 98.1]]), altitude_m=100.0, level=0.9
+    )
+    assert ci.slant_inner_m[0] < 100.0 and ci.inner_m[0] == 0.0 and ci.outer_m[0] > 0.0
+    assert ci.slant_outer_m[1] < 100.0 and ci.inner_m[1] == 0.0 and ci.outer_m[1] == 0.0
+    assert np.all(np.isfinite([ci.inner_m, ci.outer_m]))
+    eps = 2.0**-20  # exactly representable above 100, so (d - h)(d + h) is exact
+    assert ground_radius_m(100.0 + eps, 100.0) == pytest.approx(np.sqrt(eps * (200.0 + eps)), rel=1e-15)
+
+
+def test_confidence_one_gives_unbounded_interval():
+    ci = confidence_interval(np.array([100.0, 101.0, 102.0]), altitude_m=10.0, level=1.0)
+    assert float(ci.inner_m) == 0.0 and float(ci.outer_m) == np.inf
+
+
+def test_bad_samples_are_rejected():
+    with pytest.raises(InputError, match="at least 2"):
+        confidence_interval(np.array([100.0]), 10.0, 0.9)
+    with pytest.raises(InputError, match="finite"):
+        confidence_interval(np.array([100.0, np.nan]), 10.0, 0.9)
+
+
+def test_predicted_outer_radii(paper):
+    eta = paper.eta_per_m
+    assert predicted_outer_paper_m(0.0, eta) == 0.0
+    assert predicted_outer_paper_m(1000.0, eta) == pytest.approx(1000.0 + eta * 1e6)
+    # directly above: sqrt(2 h t sigma / sqrt(M)) ~ 6 m (MATH-NOTES)
+    above = float(predicted_outer_model_m(0.0, paper))
+    half = paper.t_quantile * eta * 100.0**2 / np.sqrt(41)
+    assert above == pytest.approx(np.sqrt((100 + half) ** 2 - 100**2))
+    assert 5.0 < above < 7.0
+
+
+def _coverage(scenario, trials, seed):
+    """Empirical joint coverage of K intervals (and via the region, on a subset).
+
+    No waypoint is directly above the target: there the clamping of an outer bound below ``h`` to
+    radius 0 keeps the point under the UAV in the region although the interval misses ``d = h``.
+    """
+    rng = np.random.default_rng(seed)
+    w = np.array(list(scenario.initial_waypoints_m) + [[55.0 * i, 40.0 * i] for i in range(1, 16)])
+    target = np.array(scenario.target_m)
+    d = slant_range_m(w, target, scenario.altitude_m)
+    covered = np.empty(trials, dtype=bool)
+    for start in range(0, trials, 2000):
+        n = min(2000, trials - start)
+        samples = d[None, :, None] + noise_std_m(d, scenario.eta_per_m)[None, :, None] * rng.standard_normal(
+            (n, len(w), scenario.samples_per_waypoint)
+        )
+        ci = confidence_interval(
+            samples.reshape(-1, scenario.samples_per_waypoint), scenario.altitude_m, scenario.interval_level
+        )
+        lo, hi = ci.slant_inner_m.reshape(n, -1), ci.slant_outer_m.reshape(n, -1)
+        covered[start : start + n] = np.all((lo <= d) & (d <= hi), axis=1)
+        if start == 0:  # the region view agrees with the interval view, trial by trial
+            inner, outer = ci.inner_m.reshape(n, -1), ci.outer_m.reshape(n, -1)
+            in_region = [
+                bool(ConfidenceRegion(w, inner[i], outer[i]).contains(target, tol_m=0.0)) for i in range(300)
+            ]
+            assert in_region == covered[:300].tolist()
+    return covered.mean()
+
+
+@pytest.mark.slow
+def test_monte_carlo_joint_coverage_is_alpha_to_the_k(paper):
+    # 20,000 trials: binomial standard error sqrt(0.835 * 0.165 / 20000) = 0.0026; allow 4 of them.
+    p = _coverage(paper, 20000, seed=1)
+    assert abs(p - 0.99**18) < 4 * 0.0026
+    # The paper's claim 1 - (1 - alpha)^(N+1) ~ 1 is far off.
+    assert p < 0.9
+    joint = paper.replace(coverage="joint")
+    q = _coverage(joint, 20000, seed=2)
+    assert abs(q - 0.99) < 4 * np.sqrt(0.99 * 0.01 / 20000)
