@@ -73,6 +73,69 @@ def chebyshev(
 
 
 @app.command()
+def reproduce(
+    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("results/reproduce"),
+    seed: Annotated[int, typer.Option(help="Root seed of the missions (all schemes fly the same seed).")] = 1,
+    config: Annotated[
+        Path | None, typer.Option(help="TOML with [scenario], [mission], [planners.NAME].")
+    ] = None,
+    seeds: Annotated[int, typer.Option(help="Also fly seeds seed..seed+SEEDS-1 for medians and spread.")] = 1,
+    workers: Annotated[int, typer.Option(help="Worker processes for --seeds (default: all cores).")] = 0,
+) -> None:
+    """The paper's Sec. V simulation: Baseline 1, Algorithm 1, Algorithm 2, Baseline 2 on one seed."""
+    import os
+    import time
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from uavloc.errors import ConfigError
+    from uavloc.experiments.config import load_config
+    from uavloc.experiments.reproduce import SCHEMES
+    from uavloc.experiments.reproduce import reproduce as run
+
+    if seeds < 1:
+        raise ConfigError(f"--seeds must be >= 1, got {seeds}")
+    if workers < 0:
+        raise ConfigError(f"--workers must be >= 0, got {workers}")
+    cfg = load_config(config)
+    _check_writable_dir(out)
+    total = len(SCHEMES) * cfg.scenario.num_annuli + (len(SCHEMES) * (seeds - 1) if seeds > 1 else 0)
+    t0 = time.perf_counter()
+    with Progress(
+        TextColumn("[bold]reproduce"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("steps"),
+        TimeElapsedColumn(),
+        transient=False,
+    ) as bar:
+        task = bar.add_task("run", total=total)
+        summary = run(
+            cfg,
+            out,
+            seed=seed,
+            seeds=seeds,
+            workers=workers or os.cpu_count() or 1,
+            progress=lambda k: bar.advance(task, k),
+        )
+    print(f"wrote {out}/waypoints.csv, summary.json and figures in {time.perf_counter() - t0:.1f} s")
+    for name, fin in summary["schemes"].items():
+        print(
+            f"  {name:10s} R_relaxed = {_fmt(fin['R_relaxed'])} m   R_exact = {_fmt(fin['R_exact'])} m   "
+            f"err = {_fmt(fin['err'])} m"
+        )
+
+
+def _fmt(x: float | None) -> str:
+    return "   n/a" if x is None else f"{x:8.3f}"
+
+
+def _check_writable_dir(path: Path) -> None:
+    if path.exists() and not path.is_dir():
+        raise InputError(f"--out {str(path)!r} exists and is not a directory")
+
+
+@app.command()
 def scenario(
     out: Annotated[Path | None, typer.Option(help="Write the TOML here instead of printing it.")] = None,
     config: Annotated[

@@ -1,0 +1,1 @@
+"""Experiments: run configurations, the paper reproduction, sweeps, storage and reports."""

@@ -1,0 +1,108 @@
+"""Run configuration files: a scenario, mission settings and per-planner settings, in TOML.
+
+::
+
+    [scenario]            # any Scenario field; Table I for the rest
+    confidence = 0.95
+
+    [mission]             # MissionSettings
+    estimator = "exact"
+
+    [planners.alg1]       # the settings class of each planner (ACOSettings, SCASettings, ...)
+    formulation = "direct"
+
+Unknown tables or keys are errors naming them (:class:`~uavloc.errors.ConfigError`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from uavloc.errors import ConfigError, ScenarioError
+from uavloc.mission import MissionSettings
+from uavloc.planners import PLANNERS, Planner, make_planner
+from uavloc.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """A scenario, how missions analyse regions, and how each planner is set up."""
+
+    scenario: Scenario = field(default_factory=Scenario.paper)
+    mission: MissionSettings = field(default_factory=MissionSettings)
+    planner_settings: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def planner(self, name: str) -> Planner:
+        """Build the planner ``name`` with this configuration's settings for it."""
+        return make_planner(name, **self.planner_settings.get(name, {}))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain values for JSON (summaries, study metadata)."""
+        return {
+            "scenario": self.scenario.to_dict(),
+            "mission": dataclasses.asdict(self.mission),
+            "planners": self.planner_settings,
+        }
+
+
+def _settings_of(name: str, table: dict[str, Any]) -> dict[str, Any]:
+    """Validate one ``[planners.NAME]`` table by building the planner with it."""
+    if name not in PLANNERS:
+        raise ConfigError(f"[planners.{name}]: unknown planner; choose from {', '.join(PLANNERS)}")
+    if not isinstance(table, dict):
+        raise ConfigError(f"[planners.{name}] must be a table of settings")
+    try:
+        make_planner(name, **table)
+    except (ConfigError, TypeError, ValueError) as exc:
+        raise ConfigError(f"[planners.{name}]: {exc}") from None
+    return dict(table)
+
+
+def parse_config(data: dict[str, Any], source: str = "config") -> RunConfig:
+    """Build a :class:`RunConfig` from decoded TOML, with errors naming the table and key."""
+    known = {"scenario", "mission", "planners", "sweep"}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ConfigError(
+            f"{source}: unknown table [{unknown[0]}]; expected some of {', '.join(sorted(known))}"
+        )
+    try:
+        scenario = Scenario.from_dict(data.get("scenario", {}))
+    except ScenarioError as exc:
+        raise ConfigError(f"{source}: [scenario] {exc}") from None
+    mission_table = data.get("mission", {})
+    fields = {f.name for f in dataclasses.fields(MissionSettings)}
+    bad = sorted(set(mission_table) - fields)
+    if bad:
+        raise ConfigError(
+            f"{source}: [mission] unknown key {bad[0]!r}; valid keys: {', '.join(sorted(fields))}"
+        )
+    try:
+        mission = MissionSettings(**mission_table)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: [mission] {exc}") from None
+    planners = data.get("planners", {})
+    if not isinstance(planners, dict):
+        raise ConfigError(f"{source}: [planners] must be a table of per-planner tables")
+    settings = {name: _settings_of(name, table) for name, table in planners.items()}
+    return RunConfig(scenario, mission, settings)
+
+
+def load_config(path: str | Path | None) -> RunConfig:
+    """Read a run configuration TOML file (None gives the paper's defaults)."""
+    if path is None:
+        return RunConfig()
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"config file {str(path)!r} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"cannot read config file {str(path)!r}: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"config file {str(path)!r} is not valid TOML: {exc}") from None
+    return parse_config(data, str(path))

@@ -1,0 +1,231 @@
+"""``uavloc reproduce``: the paper's Sec. V simulation for its four schemes, on one seed (and more).
+
+Every scheme flies the same scenario on the same seed: the same initial measurements and the
+same standardized noise at every waypoint index. Written into the output directory:
+
+* ``waypoints.csv``: ``scheme,n,x,y,inner,outer,R_relaxed,R_exact,est_x,est_y,err,covered,status,solve_ms``,
+  one row per scheme and waypoint, the initial waypoints first (``n = -(N_init - 1)..0``); each row's
+  radii and estimate are those of ``S_n``, the region of all annuli up to that row; metres, ``covered``
+  0/1, ``solve_ms`` the planner's time for the waypoint; floats written round-trip exact;
+* ``summary.json``: the configuration, the seed and per scheme the final ``R_relaxed``,
+  ``R_exact`` and ``err``;
+* ``fig2_region.png``, ``fig3_trajectories.png``, ``fig4_errors.png``: the paper's figures.
+
+With ``seeds > 1`` the schemes also fly seeds ``seed .. seed + seeds - 1`` on worker processes.
+``seeds.csv`` then holds one row per scheme, seed and waypoint, and ``fig5_seeds.png`` shows
+medians and interquartile bands. ``summary.json`` gains the medians and quartiles of the final
+values.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavloc.experiments.config import RunConfig
+from uavloc.mission import MissionResult, WaypointRecord, fly
+
+SCHEMES: tuple[str, ...] = ("baseline1", "alg1", "alg2", "baseline2")
+CSV_COLUMNS: tuple[str, ...] = (
+    "scheme",
+    "n",
+    "x",
+    "y",
+    "inner",
+    "outer",
+    "R_relaxed",
+    "R_exact",
+    "est_x",
+    "est_y",
+    "err",
+    "covered",
+    "status",
+    "solve_ms",
+)
+SEED_COLUMNS: tuple[str, ...] = ("scheme", "seed", "n", "R_relaxed", "R_exact", "err", "covered", "solve_ms")
+
+
+def csv_row(rec: WaypointRecord) -> list[Any]:
+    """One ``waypoints.csv`` row; floats as ``repr`` so that they read back exactly."""
+    out: list[Any] = []
+    for col in CSV_COLUMNS:
+        v = getattr(rec, col)
+        if col == "covered":
+            out.append(int(v))
+        elif isinstance(v, float):
+            out.append(repr(v))
+        else:
+            out.append(v)
+    return out
+
+
+def write_waypoints_csv(results: Sequence[MissionResult], path: Path) -> None:
+    """Write ``waypoints.csv`` for the given missions."""
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(CSV_COLUMNS)
+        for res in results:
+            for rec in res.records:
+                writer.writerow(csv_row(rec))
+
+
+def _final(rec: WaypointRecord) -> dict[str, Any]:
+    def num(x: float) -> float | None:
+        return x if math.isfinite(x) else None
+
+    return {
+        "R_relaxed": num(rec.R_relaxed),
+        "R_exact": num(rec.R_exact),
+        "err": num(rec.err),
+        "covered": rec.covered,
+        "empty": rec.empty,
+    }
+
+
+@dataclass(frozen=True)
+class _Task:
+    config: RunConfig
+    scheme: str
+    seed: int
+
+
+def _fly_task(task: _Task) -> list[tuple[Any, ...]]:
+    """Worker: fly one scheme on one seed; return its per-waypoint values."""
+    res = fly(
+        task.config.scenario,
+        task.config.planner(task.scheme),
+        task.seed,
+        task.config.mission,
+        scheme=task.scheme,
+    )
+    return [
+        (task.scheme, task.seed, r.n, r.R_relaxed, r.R_exact, r.err, int(r.covered), r.solve_ms)
+        for r in res.records
+    ]
+
+
+def run_seeds(
+    config: RunConfig,
+    schemes: Sequence[str],
+    seeds: Sequence[int],
+    workers: int,
+    on_done: Callable[[], None] | None = None,
+) -> list[tuple[Any, ...]]:
+    """Fly every scheme on every seed, in worker processes if ``workers > 1``.
+
+    Returns one row per scheme, seed and waypoint, sorted in that order.
+    """
+    tasks = [_Task(config, s, seed) for s in schemes for seed in seeds]
+    rows: list[tuple[Any, ...]] = []
+    if workers <= 1:
+        for task in tasks:
+            rows += _fly_task(task)
+            if on_done:
+                on_done()
+    else:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+            for part in pool.map(_fly_task, tasks):
+                rows += part
+                if on_done:
+                    on_done()
+    order = {s: i for i, s in enumerate(schemes)}
+    return sorted(rows, key=lambda r: (order[r[0]], r[1], r[2]))
+
+
+def seed_statistics(rows: Sequence[tuple[Any, ...]], schemes: Sequence[str]) -> tuple[np.ndarray, dict]:
+    """Quartiles over seeds, per scheme, quantity and waypoint index."""
+    n_values = np.array(sorted({r[2] for r in rows}))
+    stats: dict[str, dict[str, np.ndarray]] = {}
+    for scheme in schemes:
+        per: dict[str, np.ndarray] = {}
+        for key, col in (("R_relaxed", 3), ("R_exact", 4), ("err", 5)):
+            q = np.full((3, len(n_values)), np.nan)
+            for j, n in enumerate(n_values):
+                vals = np.array([r[col] for r in rows if r[0] == scheme and r[2] == n], dtype=float)
+                vals = vals[np.isfinite(vals)]
+                if vals.size:
+                    q[:, j] = np.percentile(vals, [25, 50, 75])
+            per[key] = q
+        stats[scheme] = per
+    return n_values, stats
+
+
+def reproduce(
+    config: RunConfig,
+    out_dir: Path,
+    seed: int = 1,
+    seeds: int = 1,
+    workers: int = 1,
+    schemes: Sequence[str] = SCHEMES,
+    progress: Callable[[int], None] | None = None,
+) -> dict[str, Any]:
+    """Run the reproduction and write its files into ``out_dir``; return the summary written.
+
+    ``progress(k)`` is called as work completes: once per waypoint flown for the single seed, then
+    once per extra (scheme, seed) mission.
+    """
+    from uavloc import __version__
+    from uavloc.plots import errors_figure, region_figure, seeds_figure, trajectories_figure
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    results = []
+    for scheme in schemes:
+        results.append(
+            fly(
+                config.scenario,
+                config.planner(scheme),
+                seed,
+                config.mission,
+                scheme=scheme,
+                on_waypoint=(lambda _rec: progress(1)) if progress else None,
+            )
+        )
+    write_waypoints_csv(results, out_dir / "waypoints.csv")
+    main = next((r for r in results if r.scheme == "alg1"), results[0])
+    region_figure(main, out_dir / "fig2_region.png")
+    trajectories_figure(results, out_dir / "fig3_trajectories.png")
+    errors_figure(results, out_dir / "fig4_errors.png")
+    summary: dict[str, Any] = {
+        "uavloc_version": __version__,
+        "seed": seed,
+        "config": config.to_dict(),
+        "schemes": {r.scheme: {**_final(r.final), "wall_s": round(r.wall_s, 3)} for r in results},
+    }
+    if seeds > 1:
+        seed_list = list(range(seed, seed + seeds))
+        rows = run_seeds(config, schemes, seed_list, workers, (lambda: progress(1)) if progress else None)
+        with (out_dir / "seeds.csv").open("w", newline="", encoding="utf-8") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(SEED_COLUMNS)
+            writer.writerows([[repr(v) if isinstance(v, float) else v for v in row] for row in rows])
+        n_values, stats = seed_statistics(rows, schemes)
+        seeds_figure(n_values, stats, out_dir / "fig5_seeds.png", seeds)
+        last = {r[0]: {} for r in rows}
+        for scheme in schemes:
+            finals = [r for r in rows if r[0] == scheme and r[2] == n_values[-1]]
+            for key, col in (("R_relaxed", 3), ("R_exact", 4), ("err", 5)):
+                vals = np.array([r[col] for r in finals], dtype=float)
+                vals = vals[np.isfinite(vals)]
+                last[scheme][key] = dict(
+                    zip(
+                        ("q25", "median", "q75"),
+                        np.percentile(vals, [25, 50, 75]).round(4).tolist(),
+                        strict=True,
+                    )
+                )
+            last[scheme]["coverage"] = float(np.mean([r[6] for r in finals]))
+        summary["seeds"] = {"first": seed, "count": seeds, "final": last}
+    summary["wall_s"] = round(time.perf_counter() - t0, 2)
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    return summary

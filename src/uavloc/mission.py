@@ -1,0 +1,277 @@
+"""The mission loop: choose u_n, fly, measure, update S_n, record (Sec. II, IV, V).
+
+``N_init`` predefined waypoints (the last is the take-off point ``u_0``) give ``S_0``. Then for
+``n = 1..N`` the planner chooses ``u_n`` from what is known up to ``n - 1``. The range samples at
+``u_n`` are drawn only after that choice. After each waypoint the region ``S_n`` is updated and one
+:class:`WaypointRecord` is kept.
+
+Randomness: one seed gives a ``SeedSequence`` with three independent streams, for the
+measurements, the estimator and the planner. The measurement stream hands out exactly ``M``
+standard normals per waypoint, in order. Schemes flown on the same seed therefore see the same
+standardized noise at every index ("common random numbers"), scaled by their own ``sigma(d_n)``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from uavloc.planners.base import Observation, Planner, RegionSummary
+from uavloc.region import ConfidenceRegion, project, project_by_sampling, relaxed_circle
+from uavloc.scenario import Scenario
+from uavloc.sensing import confidence_interval, noise_std_m, slant_range_m
+
+FloatArray = NDArray[np.float64]
+Estimator = Literal["sampling", "exact"]
+
+
+@dataclass(frozen=True)
+class MissionSettings:
+    """How the mission analyses each region.
+
+    Attributes
+    ----------
+    estimator : {"sampling", "exact"}
+        How the position estimate ``p_proj`` (the relaxed centre projected onto ``S_n``) is found:
+        the paper's SDP relaxation + Gaussian sampling, or the exact projection.
+    projection_samples : int
+        Gaussian samples for the ``"sampling"`` estimator.
+    relaxed_method : {"fast", "sdp"}
+        Solver of the relaxed circle (16) recorded and given to planners.
+    """
+
+    estimator: Estimator = "sampling"
+    projection_samples: int = 200
+    relaxed_method: str = "fast"
+
+    def __post_init__(self) -> None:
+        from uavloc.errors import ConfigError
+
+        if self.estimator not in ("sampling", "exact"):
+            raise ConfigError(f"estimator = {self.estimator!r} must be 'sampling' or 'exact'")
+        if self.projection_samples < 1:
+            raise ConfigError(f"projection_samples = {self.projection_samples} must be >= 1")
+        if self.relaxed_method not in ("fast", "sdp"):
+            raise ConfigError(f"relaxed_method = {self.relaxed_method!r} must be 'fast' or 'sdp'")
+
+
+@dataclass(frozen=True)
+class WaypointRecord:
+    """One row of a mission: waypoint ``u_n`` and the region ``S_n`` of all annuli up to it.
+
+    Lengths in metres; ``solve_ms`` is the planner's wall time for choosing this waypoint.
+    """
+
+    scheme: str
+    n: int
+    x: float
+    y: float
+    inner: float
+    outer: float
+    R_relaxed: float
+    relaxed_x: float
+    relaxed_y: float
+    R_exact: float
+    exact_x: float
+    exact_y: float
+    est_x: float
+    est_y: float
+    err: float
+    covered: bool
+    empty: bool
+    status: str
+    iterations: int
+    solve_ms: float
+    objective: tuple[float, ...] = field(default_factory=tuple, repr=False)
+
+
+@dataclass
+class MissionResult:
+    """A flown mission: its records (initial waypoints first) and final region."""
+
+    scheme: str
+    seed: int
+    scenario: Scenario
+    records: list[WaypointRecord]
+    summaries: list[RegionSummary]
+    wall_s: float
+
+    @property
+    def final(self) -> WaypointRecord:
+        """The record of the last waypoint."""
+        return self.records[-1]
+
+    @property
+    def waypoints_m(self) -> FloatArray:
+        """All waypoints, shape (K, 2)."""
+        return np.array([[r.x, r.y] for r in self.records])
+
+
+def summarize(
+    region: ConfidenceRegion, settings: MissionSettings, rng: np.random.Generator, fallback_m: ArrayLike
+) -> RegionSummary:
+    """Analyse a region: relaxed and exact circles and the position estimate ``p_proj``.
+
+    If the region is empty the estimate falls back to the relaxed centre (if the relaxed problem
+    is feasible) or to ``fallback_m`` (the previous estimate), and says so.
+    """
+    relaxed = relaxed_circle(region, settings.relaxed_method)
+    exact = region.chebyshev
+    fallback = np.asarray(fallback_m, dtype=float)
+    if exact is None:
+        if relaxed.ok:
+            return RegionSummary(
+                region, relaxed, None, np.asarray(relaxed.center_m), "fallback: empty region, relaxed centre"
+            )
+        return RegionSummary(
+            region, relaxed, None, fallback.copy(), "fallback: empty region, previous estimate"
+        )
+    center = np.asarray(relaxed.center_m) if relaxed.ok else np.asarray(exact.center_m)
+    if settings.estimator == "exact":
+        point = project(region, center)
+        assert point is not None
+        return RegionSummary(region, relaxed, exact, point[0], "projection")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # an inaccurate SDP only changes the sampled candidates
+        sampled = project_by_sampling(region, center, rng, settings.projection_samples)
+    status = "sampling" if sampled.in_region else "sampling: no sample in the region"
+    return RegionSummary(region, relaxed, exact, sampled.point_m, status)
+
+
+class _Sensor:
+    """Draws ``M`` standard normals per waypoint from one stream and scales them by the model."""
+
+    def __init__(self, scenario: Scenario, target_m: ArrayLike, rng: np.random.Generator) -> None:
+        self.scenario, self.target, self.rng = scenario, np.asarray(target_m, dtype=float), rng
+
+    def annulus(self, waypoint_m: FloatArray) -> tuple[float, float]:
+        sc = self.scenario
+        d = float(slant_range_m(waypoint_m, self.target, sc.altitude_m))
+        samples = d + float(noise_std_m(d, sc.eta_per_m)) * self.rng.standard_normal(sc.samples_per_waypoint)
+        ci = confidence_interval(samples, sc.altitude_m, sc.interval_level)
+        return float(ci.inner_m), float(ci.outer_m)
+
+
+def _record(
+    scheme: str,
+    n: int,
+    u: FloatArray,
+    annulus: tuple[float, float],
+    s: RegionSummary,
+    target: FloatArray,
+    status: str,
+    iterations: int,
+    solve_s: float,
+    objective: tuple[float, ...] = (),
+) -> WaypointRecord:
+    nan = math.nan
+    rel_c = s.relaxed.center_m if s.relaxed.ok else (nan, nan)
+    ex = s.exact
+    return WaypointRecord(
+        scheme=scheme,
+        n=n,
+        x=float(u[0]),
+        y=float(u[1]),
+        inner=annulus[0],
+        outer=annulus[1],
+        R_relaxed=float(s.relaxed.radius_m),
+        relaxed_x=float(rel_c[0]),
+        relaxed_y=float(rel_c[1]),
+        R_exact=float(ex.radius_m) if ex else nan,
+        exact_x=float(ex.center_m[0]) if ex else nan,
+        exact_y=float(ex.center_m[1]) if ex else nan,
+        est_x=float(s.estimate_m[0]),
+        est_y=float(s.estimate_m[1]),
+        err=float(np.hypot(*(s.estimate_m - target))),
+        covered=bool(s.region.contains(target)),
+        empty=s.empty,
+        status=status,
+        iterations=iterations,
+        solve_ms=solve_s * 1e3,
+        objective=objective,
+    )
+
+
+def fly(
+    scenario: Scenario,
+    planner: Planner,
+    seed: int | np.random.SeedSequence,
+    settings: MissionSettings | None = None,
+    *,
+    scheme: str | None = None,
+    measurement_target_m: ArrayLike | None = None,
+    on_waypoint: Callable[[WaypointRecord], None] | None = None,
+) -> MissionResult:
+    """Fly one mission and return its records.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Parameters, the initial waypoints and the true target.
+    planner : Planner
+        Chooses ``u_1..u_N``; it is reset with its own random stream.
+    seed : int or numpy.random.SeedSequence
+        Root of the mission's three random streams; the same seed reproduces the mission exactly.
+    settings : MissionSettings, optional
+        Estimator and solver choices (defaults: the paper's sampling estimator, fast relaxed path).
+    scheme : str, optional
+        Name written in the records (defaults to ``planner.name``).
+    measurement_target_m : array_like, optional
+        Measure this target instead of ``scenario.target_m`` (for the conformance check, which
+        shows the planner a different target than the one measured).
+    on_waypoint : callable, optional
+        Called with each record as soon as it is made (progress bars, journals).
+    """
+    t_start = time.perf_counter()
+    settings = settings or MissionSettings()
+    scheme = scheme or planner.name
+    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    meas_ss, est_ss, plan_ss = root.spawn(3)
+    target = np.asarray(
+        scenario.target_m if measurement_target_m is None else measurement_target_m, dtype=float
+    )
+    sensor = _Sensor(scenario, target, np.random.default_rng(meas_ss))
+    est_rng = np.random.default_rng(est_ss)
+    planner.reset(scenario, np.random.default_rng(plan_ss))
+
+    records: list[WaypointRecord] = []
+    summaries: list[RegionSummary] = []
+    region = ConfidenceRegion.empty_plane()
+    waypoints: list[FloatArray] = []
+    estimate = np.asarray(scenario.takeoff_m, dtype=float)
+
+    def visit(u: FloatArray, n: int, status: str, iterations: int, solve_s: float, objective=()) -> None:
+        nonlocal region, estimate
+        annulus = sensor.annulus(u)
+        region = region.with_annulus(u, *annulus)
+        waypoints.append(u)
+        summary = summarize(region, settings, est_rng, estimate)
+        estimate = summary.estimate_m
+        summaries.append(summary)
+        rec = _record(scheme, n, u, annulus, summary, target, status, iterations, solve_s, tuple(objective))
+        records.append(rec)
+        if on_waypoint is not None:
+            on_waypoint(rec)
+
+    n_init = scenario.num_initial
+    for i, u in enumerate(scenario.initial_waypoints_m):
+        visit(np.asarray(u, dtype=float), i - (n_init - 1), "initial", 0, 0.0)
+    for n in range(1, scenario.num_waypoints + 1):
+        obs = Observation(n, np.array(waypoints), summaries[-1], tuple(summaries), scenario)
+        plan = planner.choose(obs)
+        visit(plan.waypoint_m, n, plan.status, plan.iterations, plan.solve_s, plan.objective)
+    return MissionResult(
+        scheme,
+        int(root.entropy) if isinstance(seed, np.random.SeedSequence) else int(seed),
+        scenario,
+        records,
+        summaries,
+        time.perf_counter() - t_start,
+    )

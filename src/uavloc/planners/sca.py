@@ -1,0 +1,201 @@
+"""Algorithm 2 (SCA about an extreme point) and Baseline 2 (Algorithm 2 on four directions).
+
+Sec. IV-B bounds the relaxed radius after ``u_n`` by (29), ``O_n^2 - |u_n - s_{n-1}|^2``, with
+``s_{n-1}`` an extreme point of ``S_{n-1}`` and ``O_n`` approximated by (22) around the estimate
+``p_proj``. The objective is a difference of convex functions,
+
+    F(u) = f1(u) - f2(u),   f1(u) = (d + eta d^2)^2,  d = |u - p_proj|,   f2(u) = |u - s_{n-1}|^2,
+
+and SCA linearizes ``f2`` at the current iterate and minimizes the convex remainder over
+``U_n(u_{n-1})``. Since ``-f2`` is concave, its linearization lies above it, so each step
+decreases ``F`` (majorization-minimization); iterates that would not decrease it end the loop.
+
+The extreme point: the paper draws Gaussian samples from the relaxed SDP solution of
+``S_{n-1}`` and keeps the feasible one farthest from the relaxed centre (``extreme="sampling"``,
+the default); ``extreme="exact"`` takes the exact farthest point of ``S_{n-1}`` from that centre.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uavloc.errors import ConfigError
+from uavloc.planners.base import Observation, Plan, Planner, RegionSummary
+from uavloc.region import extreme_point_by_sampling, farthest_point, relaxed_sdp
+from uavloc.scenario import Scenario
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SCASettings:
+    """Settings of Algorithm 2 and Baseline 2.
+
+    Attributes
+    ----------
+    max_iter : int
+        Cap on SCA iterations per waypoint.
+    tol_m : float
+        Stop when an iterate moves less than this, metres.
+    rtol : float
+        Stop when the objective decreases by less than this fraction.
+    extreme : {"sampling", "exact"}
+        How the extreme point ``s_{n-1}`` is found (see the module docstring).
+    samples : int
+        Gaussian samples for ``extreme="sampling"``.
+    """
+
+    max_iter: int = 50
+    tol_m: float = 1e-3
+    rtol: float = 1e-9
+    extreme: Literal["sampling", "exact"] = "sampling"
+    samples: int = 500
+
+    def __post_init__(self) -> None:
+        if self.max_iter < 1:
+            raise ConfigError(f"max_iter = {self.max_iter} must be >= 1")
+        if self.tol_m <= 0 or self.rtol < 0:
+            raise ConfigError("tol_m must be > 0 and rtol >= 0")
+        if self.extreme not in ("sampling", "exact"):
+            raise ConfigError(f"extreme = {self.extreme!r} must be 'sampling' or 'exact'")
+        if self.samples < 1:
+            raise ConfigError(f"samples = {self.samples} must be >= 1")
+
+
+def extreme_point(summary: RegionSummary, mode: str, rng: np.random.Generator, samples: int) -> FloatArray:
+    """Return the extreme point ``s_{n-1}`` of the region (see the module docstring).
+
+    Falls back to the exact farthest point when sampling finds no feasible sample, and to the
+    estimate when the region is empty.
+    """
+    region = summary.region
+    if summary.empty:
+        return summary.estimate_m.copy()
+    center = summary.relaxed.center_m if summary.relaxed.ok else summary.exact.center_m  # type: ignore[union-attr]
+    if mode == "sampling":
+        sdp = relaxed_sdp(region, refine=False)
+        source = sdp if sdp.ok else summary.relaxed
+        res = extreme_point_by_sampling(region, source, rng, samples)
+        if res.in_region:
+            return res.point_m
+    far = farthest_point(region, center)
+    assert far is not None
+    return far[0]
+
+
+def sca_objective(u: FloatArray, estimate: FloatArray, extreme: FloatArray, eta: float) -> float:
+    """``F(u) = (d + eta d^2)^2 - |u - s|^2`` with ``d = |u - p_proj|``, m^2."""
+    d = float(np.hypot(*(u - estimate)))
+    return (d + eta * d * d) ** 2 - float(np.sum((u - extreme) ** 2))
+
+
+class _SCAStep:
+    """The convex SCA subproblem, compiled once with cvxpy Parameters and re-solved per iterate.
+
+    ``min_u (d + eta d^2)^2 - g.u`` over ``U_n``, ``d = |u - p_proj|``, ``g = grad f2(u^(i-1))``.
+    With ``v = (u - u_{n-1}) / s`` (``s`` the step length) and the objective divided by ``s^2`` it is
+    ``(|v - p'| + eta s |v - p'|^2)^2 - (g / s).v`` over the unit disk intersected with the area.
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        import cvxpy as cp
+
+        self.scale = scenario.step_m
+        eta = scenario.eta_per_m * self.scale
+        self.u = cp.Variable(2)
+        self.p = cp.Parameter(2)  # estimate, relative to u_{n-1}
+        self.g = cp.Parameter(2)
+        self.lo = cp.Parameter(2)  # area corners, relative to u_{n-1}
+        self.hi = cp.Parameter(2)
+        tau = cp.Variable(nonneg=True)
+        cons = [
+            tau >= cp.norm(self.u - self.p) + eta * cp.sum_squares(self.u - self.p),
+            cp.norm(self.u) <= 1.0,
+            self.u >= self.lo,
+            self.u <= self.hi,
+        ]
+        self.problem = cp.Problem(cp.Minimize(cp.square(tau) - self.g @ self.u), cons)
+
+    def solve(
+        self, previous: FloatArray, estimate: FloatArray, grad: FloatArray, area: tuple[float, float]
+    ) -> FloatArray:
+        """Return the minimizer for gradient ``grad`` of ``f2`` (in metres), in metres."""
+        s = self.scale
+        self.p.value = (estimate - previous) / s
+        self.g.value = grad / s
+        self.lo.value = -previous / s
+        self.hi.value = (np.asarray(area) - previous) / s
+        self.problem.solve(solver="CLARABEL")
+        if self.u.value is None:
+            raise RuntimeError(f"SCA subproblem status {self.problem.status}")
+        return previous + np.asarray(self.u.value, dtype=float) * s
+
+
+class Algorithm2(Planner):
+    """The paper's Algorithm 2: SCA on ``f1 - f2`` around the extreme point ``s_{n-1}``."""
+
+    name: ClassVar[str] = "alg2"
+    settings_class: ClassVar[type] = SCASettings
+    monotone_objective: ClassVar[bool] = True
+
+    def __init__(self, settings: SCASettings | None = None) -> None:
+        self.settings = settings or SCASettings()
+        self._step: _SCAStep | None = None
+
+    def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
+        """Start a mission: forget any previous plan or compiled subproblem."""
+        super().reset(scenario, rng)
+        self._step = _SCAStep(scenario)
+
+    def plan(self, obs: Observation) -> Plan:
+        """Choose ``u_n`` (see the class docstring)."""
+        sc, st = obs.scenario, self.settings
+        assert self._step is not None, "reset() was not called"
+        estimate = obs.summary.estimate_m
+        s = extreme_point(obs.summary, st.extreme, self.rng, st.samples)
+        u = obs.previous_m.copy()  # u^(0): hover, always feasible
+        objective = [sca_objective(u, estimate, s, sc.eta_per_m)]
+        status = "iteration_limit"
+        for _ in range(st.max_iter):
+            nxt = self._step.solve(obs.previous_m, estimate, 2.0 * (u - s), sc.area_m)  # grad f2 at u
+            val = sca_objective(nxt, estimate, s, sc.eta_per_m)
+            if val > objective[-1]:  # the subproblem was solved inexactly: keep the better iterate
+                status = "converged"
+                break
+            moved = float(np.hypot(*(nxt - u)))
+            decrease = objective[-1] - val
+            u = nxt
+            objective.append(val)
+            if moved <= st.tol_m or decrease <= st.rtol * max(abs(val), 1.0):
+                status = "converged"
+                break
+        return Plan(u, status, len(objective) - 1, tuple(objective))
+
+
+class Baseline2(Planner):
+    """The paper's Baseline 2: Algorithm 2's objective over hover and one full step along +-x, +-y.
+
+    The candidates are clipped to the area; the one of least ``F`` wins (hover on ties).
+    """
+
+    name: ClassVar[str] = "baseline2"
+    settings_class: ClassVar[type] = SCASettings
+
+    def __init__(self, settings: SCASettings | None = None) -> None:
+        self.settings = settings or SCASettings()
+
+    def plan(self, obs: Observation) -> Plan:
+        """Choose ``u_n`` (see the class docstring)."""
+        sc, st = obs.scenario, self.settings
+        estimate = obs.summary.estimate_m
+        s = extreme_point(obs.summary, st.extreme, self.rng, st.samples)
+        step = sc.step_m
+        moves = np.array([[0.0, 0.0], [step, 0.0], [-step, 0.0], [0.0, step], [0.0, -step]])
+        cands = np.clip(obs.previous_m + moves, 0.0, np.asarray(sc.area_m))
+        values = [sca_objective(c, estimate, s, sc.eta_per_m) for c in cands]
+        best = int(np.argmin(values))
+        return Plan(cands[best].copy(), "optimal", 0, (values[best],))

@@ -1,0 +1,227 @@
+"""Figures: the paper's Fig. 2-4 for one seed, and medians with spread over many seeds.
+
+Matplotlib with the non-interactive Agg backend; every function writes one PNG and returns its
+path.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Circle as CirclePatch
+from matplotlib.ticker import MaxNLocator
+
+from uavloc.mission import MissionResult
+from uavloc.planners.base import RegionSummary
+
+SCHEME_STYLE = {
+    "baseline1": ("Baseline 1 (offline, target known)", "tab:green", "s"),
+    "alg1": ("Algorithm 1 (online ACO)", "tab:blue", "o"),
+    "alg2": ("Algorithm 2 (online SCA)", "tab:orange", "^"),
+    "baseline2": ("Baseline 2 (4 directions)", "tab:red", "v"),
+    "crb": ("Approximate CRB [9]", "tab:purple", "D"),
+    "orbit": ("Orbit", "tab:brown", "P"),
+    "lawnmower": ("Lawnmower", "tab:gray", "X"),
+}
+
+
+def style(scheme: str) -> tuple[str, str, str]:
+    """Label, colour and marker of a scheme (a neutral style for unknown ones)."""
+    return SCHEME_STYLE.get(scheme, (scheme, "black", "."))
+
+
+def _region_panel(
+    ax: plt.Axes, summary: RegionSummary, waypoints: np.ndarray, target: np.ndarray, title: str
+) -> None:
+    region = summary.region
+    rel, ex = summary.relaxed, summary.exact
+    # Window: the relaxed circle (or the exact one), with a margin.
+    if rel.ok:
+        c, r = np.asarray(rel.center_m), rel.radius_m
+    elif ex is not None:
+        c, r = np.asarray(ex.center_m), ex.radius_m
+    else:
+        c, r = target, 50.0
+    half = 1.25 * max(r, 1e-3)
+    lo, hi = c - half, c + half
+    xs = np.linspace(lo[0], hi[0], 500)
+    ys = np.linspace(lo[1], hi[1], 500)
+    grid = np.stack(np.meshgrid(xs, ys), axis=-1)
+    inside = region.contains(grid)
+    ax.imshow(
+        np.where(inside, 1.0, np.nan),
+        extent=(lo[0], hi[0], lo[1], hi[1]),
+        origin="lower",
+        cmap="Blues",
+        vmin=0,
+        vmax=1.6,
+        alpha=0.8,
+        interpolation="nearest",
+    )
+    for u, i, o in zip(region.centers_m, region.inner_m, region.outer_m, strict=True):
+        for radius in (i, o):
+            if 0 < radius < np.inf:
+                ax.add_patch(CirclePatch(u, radius, fill=False, lw=0.5, color="0.55"))
+    if rel.ok:
+        ax.add_patch(
+            CirclePatch(
+                rel.center_m,
+                rel.radius_m,
+                fill=False,
+                lw=1.6,
+                ls="--",
+                color="tab:red",
+                label=f"relaxed circle, R = {rel.radius_m:.3g} m",
+            )
+        )
+    if ex is not None:
+        ax.add_patch(
+            CirclePatch(
+                ex.center_m,
+                ex.radius_m,
+                fill=False,
+                lw=1.6,
+                color="tab:blue",
+                label=f"exact circle, R = {ex.radius_m:.3g} m",
+            )
+        )
+    ax.plot(*target, marker="*", ms=13, color="gold", mec="k", ls="none", label="target $p_s$")
+    ax.plot(
+        *summary.estimate_m, marker="x", ms=9, mew=2, color="k", ls="none", label=r"estimate $\hat p_{proj}$"
+    )
+    near = waypoints[np.all((waypoints >= lo) & (waypoints <= hi), axis=1)]
+    if len(near):
+        ax.plot(near[:, 0], near[:, 1], "k^", ms=5, label="waypoints in view")
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.set_title(title)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.85)
+
+
+def region_figure(result: MissionResult, path: Path, early: int = 1) -> Path:
+    """Fig. 2: the region ``S_n`` with its annuli, both Chebyshev circles and the target, early and late."""
+    n_init = result.scenario.num_initial
+    idx_early = min(n_init - 1 + early, len(result.summaries) - 1)
+    target = np.asarray(result.scenario.target_m)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 6))
+    for ax, idx in zip(axes, (idx_early, len(result.summaries) - 1), strict=True):
+        n = result.records[idx].n
+        _region_panel(
+            ax,
+            result.summaries[idx],
+            result.waypoints_m[: idx + 1],
+            target,
+            f"{style(result.scheme)[0]}: $S_{{{n}}}$ ({idx + 1} annuli)",
+        )
+    fig.suptitle("Confidence region, relaxed (SDP) and exact Chebyshev circles")
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def trajectories_figure(results: Sequence[MissionResult], path: Path) -> Path:
+    """Fig. 3: the trajectories of all schemes over the area."""
+    sc = results[0].scenario
+    fig, ax = plt.subplots(figsize=(7.5, 7))
+    n_init = sc.num_initial
+    init = np.asarray(sc.initial_waypoints_m)
+    ax.plot(init[:, 0], init[:, 1], "k:", marker=".", label="initial waypoints")
+    for res in results:
+        label, color, marker = style(res.scheme)
+        w = res.waypoints_m[n_init - 1 :]
+        ax.plot(w[:, 0], w[:, 1], color=color, marker=marker, ms=5, lw=1.4, label=label)
+    ax.plot(*sc.target_m, marker="*", ms=16, color="gold", mec="k", ls="none", label="target")
+    ax.plot(*sc.takeoff_m, marker="o", ms=9, color="k", ls="none", label="take-off $u_0$")
+    ax.set_xlim(-20, sc.area_m[0] + 20)
+    ax.set_ylim(-20, sc.area_m[1] + 20)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"UAV trajectories (seed {results[0].seed})")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def errors_figure(results: Sequence[MissionResult], path: Path) -> Path:
+    """Fig. 4: worst-case errors (relaxed and exact radii) and ``|p_proj - p_s|`` per waypoint, log scale."""
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5), sharex=True)
+    for res in results:
+        label, color, marker = style(res.scheme)
+        n = [r.n for r in res.records]
+        axes[0].semilogy(
+            n,
+            [r.R_relaxed for r in res.records],
+            color=color,
+            marker=marker,
+            ms=4,
+            label=f"{label}: relaxed R",
+        )
+        axes[0].semilogy(
+            n,
+            [r.R_exact for r in res.records],
+            color=color,
+            marker=marker,
+            ms=4,
+            ls="--",
+            mfc="none",
+            label=f"{label}: exact R",
+        )
+        axes[1].semilogy(
+            n, [max(r.err, 1e-3) for r in res.records], color=color, marker=marker, ms=4, label=label
+        )
+    axes[0].set_title("Worst-case localization error (Chebyshev radius of $S_n$)")
+    axes[1].set_title(r"Estimate error $\|\hat p_{proj} - p_s\|$ (floored at 1 mm)")
+    for ax in axes:
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.set_xlabel("waypoint n (n <= 0: initial waypoints)")
+        ax.set_ylabel("metres (log scale)")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].legend(fontsize=7, ncol=2)
+    axes[1].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def seeds_figure(n: np.ndarray, stats: dict[str, dict[str, np.ndarray]], path: Path, seeds: int) -> Path:
+    """Medians and interquartile bands over seeds of the relaxed radius, exact radius and error.
+
+    ``stats[scheme][quantity]`` has shape (3, len(n)): 25th percentile, median, 75th percentile.
+    """
+    titles = {
+        "R_relaxed": "relaxed radius (paper's metric)",
+        "R_exact": "exact Chebyshev radius",
+        "err": r"estimate error $\|\hat p_{proj} - p_s\|$",
+    }
+    fig, axes = plt.subplots(1, 3, figsize=(17, 5), sharex=True)
+    for ax, (key, title) in zip(axes, titles.items(), strict=True):
+        for scheme, per in stats.items():
+            label, color, marker = style(scheme)
+            q25, q50, q75 = per[key]
+            ax.semilogy(n, q50, color=color, marker=marker, ms=4, label=label)
+            ax.fill_between(n, np.maximum(q25, 1e-3), np.maximum(q75, 1e-3), color=color, alpha=0.15)
+        ax.set_title(f"{title}\nmedian and IQR over {seeds} seeds", fontsize=10)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.set_xlabel("waypoint n")
+        ax.set_ylabel("metres (log scale)")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path

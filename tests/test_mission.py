@@ -1,0 +1,86 @@
+"""The mission loop: causality, reproducibility, records, and the paper's Baseline 1 vs 2 claim."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from uavloc.mission import MissionSettings, fly
+from uavloc.planners import make_planner
+from uavloc.planners.base import Plan, Planner, toward
+from uavloc.region import ConfidenceRegion, chebyshev_circle, relaxed_fast
+from uavloc.scenario import Scenario
+
+
+class _Spy(Planner):
+    """Checks that each observation holds exactly the past, then flies toward the estimate."""
+
+    name = "spy"
+
+    def __init__(self):
+        self.seen = []
+
+    def plan(self, obs):
+        n_init = obs.scenario.num_initial
+        assert len(obs.waypoints_m) == n_init + obs.n - 1
+        assert len(obs.summary.region) == n_init + obs.n - 1
+        assert obs.history[-1] is obs.summary and len(obs.history) == n_init + obs.n - 1
+        self.seen.append(obs.n)
+        return Plan(toward(obs.summary.estimate_m, obs.previous_m, obs.scenario), "optimal")
+
+
+def test_planner_sees_only_the_past():
+    spy = _Spy()
+    res = fly(Scenario.paper().replace(num_waypoints=5), spy, 3, MissionSettings(estimator="exact"))
+    assert spy.seen == [1, 2, 3, 4, 5]
+    assert [r.n for r in res.records] == [-2, -1, 0, 1, 2, 3, 4, 5]
+
+
+@pytest.mark.parametrize("scheme", ["baseline1", "alg1", "alg2", "baseline2"])
+def test_a_seed_reproduces_a_mission_to_the_bit(scheme):
+    sc = Scenario.paper().replace(num_waypoints=4)
+    a = fly(sc, make_planner(scheme), 11)
+    b = fly(sc, make_planner(scheme), 11)
+    strip = lambda r: {k: v for k, v in dataclasses.asdict(r).items() if k != "solve_ms"}  # noqa: E731
+    assert [strip(r) for r in a.records] == [strip(r) for r in b.records]
+    c = fly(sc, make_planner(scheme), 12)
+    assert [strip(r) for r in a.records] != [strip(r) for r in c.records]
+
+
+def test_schemes_on_one_seed_share_the_initial_measurements():
+    sc = Scenario.paper().replace(num_waypoints=2)
+    a = fly(sc, make_planner("alg1"), 5, MissionSettings(estimator="exact"))
+    b = fly(sc, make_planner("baseline2"), 5, MissionSettings(estimator="exact"))
+    for ra, rb in zip(a.records[:3], b.records[:3], strict=True):
+        assert (ra.inner, ra.outer) == (rb.inner, rb.outer)
+
+
+def test_records_hold_the_circles_of_each_prefix_region():
+    sc = Scenario.paper().replace(num_waypoints=6)
+    res = fly(sc, make_planner("alg2"), 9, MissionSettings(estimator="exact"))
+    for i, rec in enumerate(res.records):
+        prefix = ConfidenceRegion.from_annuli(
+            [[r.x, r.y] for r in res.records[: i + 1]],
+            [r.inner for r in res.records[: i + 1]],
+            [r.outer for r in res.records[: i + 1]],
+        )
+        assert rec.R_relaxed == pytest.approx(relaxed_fast(prefix).radius_m, rel=1e-12)
+        exact = chebyshev_circle(prefix)
+        assert rec.R_exact == pytest.approx(exact.radius_m, rel=1e-12)
+        assert rec.covered == bool(prefix.contains(sc.target_m))
+        assert rec.err == pytest.approx(np.hypot(rec.est_x - sc.target_m[0], rec.est_y - sc.target_m[1]))
+        assert prefix.contains([rec.est_x, rec.est_y])  # the exact projection lies in S_n
+
+
+@pytest.mark.slow
+def test_baseline1_beats_baseline2_on_the_papers_metric():
+    """The target-aware offline scheme ends with a smaller median relaxed radius (the paper's R_N)."""
+    sc = Scenario.paper()
+    finals = {
+        s: [
+            fly(sc, make_planner(s), seed, MissionSettings(estimator="exact")).final.R_relaxed
+            for seed in range(6)
+        ]
+        for s in ("baseline1", "baseline2")
+    }
+    assert np.median(finals["baseline1"]) < np.median(finals["baseline2"])

@@ -1,0 +1,187 @@
+"""Every planner: conformance, the step set, the ACO and SCA mathematics, fallbacks."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from uavloc.conformance import check_planner, increases
+from uavloc.errors import ConfigError
+from uavloc.mission import MissionSettings, fly
+from uavloc.planners import PLANNERS, ACOSettings, Algorithm1, Algorithm2, Baseline1, make_planner
+from uavloc.planners.aco import _direct_weights, _Frame, _known_terms, _PenaltyWeightStep, _Prediction
+from uavloc.planners.base import Plan, Planner, infeasibility, project_to_step_set
+from uavloc.planners.sca import SCASettings, sca_objective
+from uavloc.region import relaxed_fast
+from uavloc.scenario import Scenario
+
+VARIANTS = {
+    **{name: (lambda name=name: make_planner(name)) for name in PLANNERS},
+    "alg1-direct": lambda: Algorithm1(ACOSettings(formulation="direct")),
+    "alg1-model": lambda: Algorithm1(ACOSettings(formulation="direct", outer_model="model")),
+    "baseline1-direct": lambda: Baseline1(ACOSettings(formulation="direct")),
+    "alg2-exact": lambda: Algorithm2(SCASettings(extreme="exact")),
+}
+
+
+@pytest.mark.parametrize("name", sorted(VARIANTS))
+def test_conformance(name):
+    assert check_planner(VARIANTS[name]) == []
+
+
+def test_registry_and_settings_errors():
+    assert set(PLANNERS) >= {"baseline1", "alg1", "alg2", "baseline2"}
+    with pytest.raises(ConfigError, match="unknown planner 'newton'"):
+        make_planner("newton")
+    with pytest.raises(ConfigError, match="unknown setting 'c3' for planner 'alg1'"):
+        make_planner("alg1", c3=1.0)
+    with pytest.raises(ConfigError, match="formulation"):
+        make_planner("alg1", formulation="magic")
+    assert make_planner("alg1", c1=5.0).settings.c1 == 5.0
+
+
+# ------------------------------------------------------------------ the step set U_n
+@given(st.floats(-300, 1300), st.floats(-300, 1300), st.floats(0, 1000), st.floats(0, 1000))
+def test_projection_onto_step_set_is_exact(px, py, cx, cy):
+    sc = Scenario.paper()
+    q = project_to_step_set([px, py], [cx, cy], sc)
+    assert infeasibility(q, [cx, cy], sc) == ""
+    # brute force: dense polar grid of the disk, clipped to the box, plus the box projection
+    r = np.sqrt(np.linspace(0, 1, 120))[:, None] * sc.step_m
+    a = np.linspace(0, 2 * np.pi, 240)[None, :]
+    pts = np.stack([cx + r * np.cos(a), cy + r * np.sin(a)], axis=-1).reshape(-1, 2)
+    pts = pts[np.all((pts >= 0) & (pts <= 1000), axis=1)]
+    best = np.hypot(pts[:, 0] - px, pts[:, 1] - py).min()
+    assert math.hypot(q[0] - px, q[1] - py) <= best + 1e-6
+
+
+def test_infeasibility_messages():
+    sc = Scenario.paper()
+    assert "outside the area" in infeasibility([-1.0, 5.0], [0.0, 5.0], sc)
+    assert "more than the step bound 120 m" in infeasibility([200.0, 0.0], [0.0, 0.0], sc)
+    assert "finite" in infeasibility([np.nan, 0.0], [0.0, 0.0], sc)
+    assert infeasibility([120.0, 0.0], [0.0, 0.0], sc) == ""
+
+
+# ------------------------------------------------------------------ ACO mathematics
+def _mission_state(seed=3, n=5):
+    sc = Scenario.paper().replace(num_waypoints=n)
+    res = fly(sc, make_planner("baseline2"), seed, MissionSettings(estimator="exact"))
+    return sc, res.summaries[-1], res.waypoints_m[-1]
+
+
+@pytest.mark.parametrize("model", ["paper", "model"])
+def test_penalty_block_matches_the_dual_in_the_large_penalty_limit(model):
+    """P4's block 1 with huge c1, c2 approaches the exact dual (17) of the predicted region:
+    this checks h (21) and the perspective cones against an independent solver."""
+    sc, summary, prev = _mission_state()
+    estimate = summary.estimate_m
+    u_new = (prev + np.array([60.0, 40.0]))[None, :]
+    frame = _Frame(estimate, sc.step_m)
+    pred = _Prediction.of(sc, model)
+    _, _, exact_value, _ = _direct_weights(summary.region, u_new, pred, frame, use_inner=True)
+    u_k, b_k, a_k = _known_terms(summary.region, frame, use_inner=True)
+    step = _PenaltyWeightStep(u_k, b_k, a_k, 1, pred, ACOSettings(c1=1e5, c2=1e5), use_inner=True)
+    _, _, value = step.solve(frame.to(u_new))
+    # The penalty problem relaxes the coupling, so it lies a little below the dual, by O(1/c).
+    assert value == pytest.approx(exact_value, rel=2e-3)
+    assert value <= exact_value * (1 + 1e-6)
+
+
+def test_direct_weights_are_the_relaxed_dual_of_the_predicted_region():
+    sc, summary, prev = _mission_state()
+    frame = _Frame(summary.estimate_m, sc.step_m)
+    pred = _Prediction.of(sc, "paper")
+    u_new = (prev + np.array([0.0, 100.0]))[None, :]
+    phi, omega, value, _ = _direct_weights(summary.region, u_new, pred, frame, use_inner=True)
+    d = np.hypot(*(u_new[0] - summary.estimate_m))
+    predicted = summary.region.with_annulus(u_new[0], 0.0, d + sc.eta_per_m * d * d)  # (22)
+    sol = relaxed_fast(predicted)
+    assert value * sc.step_m**2 == pytest.approx(sol.radius_m**2, rel=1e-9)
+    assert phi.sum() - omega.sum() == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize(
+    "factory",
+    [
+        lambda: Algorithm1(),
+        lambda: Algorithm1(ACOSettings(formulation="direct")),
+        lambda: Baseline1(),
+        lambda: Baseline1(ACOSettings(formulation="direct")),
+        lambda: Algorithm2(),
+    ],
+    ids=["alg1-penalty", "alg1-direct", "baseline1-penalty", "baseline1-direct", "alg2"],
+)
+def test_objectives_decrease_over_a_full_mission(factory):
+    res = fly(Scenario.paper(), factory(), 5, MissionSettings(estimator="exact"))
+    traces = [r.objective for r in res.records if len(r.objective) > 1]
+    assert not any(increases(obj) for obj in traces), traces
+
+
+def test_sca_ends_at_a_stationary_point_of_its_dc_objective():
+    """At Algorithm 2's answer, no point of U_n improves the convexified objective."""
+    sc, summary, prev = _mission_state(seed=4, n=6)
+    planner = Algorithm2(SCASettings(extreme="exact", tol_m=1e-6, max_iter=200))
+    planner.reset(sc, np.random.default_rng(0))
+    from uavloc.planners.base import Observation
+    from uavloc.planners.sca import extreme_point
+
+    obs = Observation(7, np.array([prev]), summary, (summary,), sc)
+    plan = planner.plan(obs)
+    u = plan.waypoint_m
+    s = extreme_point(summary, "exact", np.random.default_rng(0), 1)
+    est = summary.estimate_m
+    grad = 2 * (u - s)
+
+    def convexified(v):
+        d = np.hypot(*(v - est))
+        return (d + sc.eta_per_m * d * d) ** 2 - grad @ v
+
+    r = np.sqrt(np.linspace(0, 1, 60))[:, None] * sc.step_m
+    a = np.linspace(0, 2 * np.pi, 120)[None, :]
+    grid = np.stack([prev[0] + r * np.cos(a), prev[1] + r * np.sin(a)], axis=-1).reshape(-1, 2)
+    grid = grid[np.all((grid >= 0) & (grid <= 1000), axis=1)]
+    scale = abs(sca_objective(u, est, s, sc.eta_per_m)) + 1.0
+    assert min(convexified(v) for v in grid) >= convexified(u) - 1e-4 * scale
+
+
+def test_baseline2_picks_the_best_of_five_moves():
+    sc = Scenario.paper().replace(num_waypoints=3)
+    res = fly(sc, make_planner("baseline2", extreme="exact"), 2, MissionSettings(estimator="exact"))
+    for prev, rec in zip(res.records[2:-1], res.records[3:], strict=True):
+        move = np.array([rec.x - prev.x, rec.y - prev.y])
+        assert np.count_nonzero(np.abs(move) > 1e-9) <= 1  # axis-aligned or hover
+        assert (
+            np.abs(move).max() in (0.0, pytest.approx(120.0))
+            or rec.x in (0.0, 1000.0)
+            or rec.y in (0.0, 1000.0)
+        )
+
+
+# ------------------------------------------------------------------ failures never end a mission
+class _Broken(Planner):
+    name = "broken"
+
+    def __init__(self, mode):
+        self.mode = mode
+
+    def plan(self, obs):
+        if self.mode == "raise":
+            raise RuntimeError("solver exploded\nwith a second line")
+        return Plan(obs.previous_m + 500.0, "optimal")
+
+
+@pytest.mark.parametrize(
+    ("mode", "fragment"),
+    [("raise", "fallback: RuntimeError: solver exploded"), ("far", "fallback: planned waypoint is")],
+)
+def test_failures_fall_back_to_hovering(mode, fragment):
+    sc = Scenario.paper().replace(num_waypoints=3)
+    res = fly(sc, _Broken(mode), 1, MissionSettings(estimator="exact"))
+    planned = [r for r in res.records if r.n >= 1]
+    assert len(planned) == 3
+    for r in planned:
+        assert r.status.startswith(fragment) and "\n" not in r.status
+        assert (r.x, r.y) == tuple(sc.takeoff_m)  # hovered at u_0

@@ -1,0 +1,119 @@
+"""`uavloc reproduce`: its files, their contract, and that the CSV is consistent with itself."""
+
+import csv
+import json
+import math
+
+import pytest
+
+from uavloc.experiments.config import load_config
+from uavloc.experiments.reproduce import CSV_COLUMNS, reproduce
+from uavloc.interfaces.cli import main
+from uavloc.region import ConfidenceRegion, chebyshev_circle, relaxed_fast
+from uavloc.scenario import Scenario
+
+PAPER_COLUMNS = "scheme,n,x,y,inner,outer,R_relaxed,R_exact,est_x,est_y,err,covered,status,solve_ms"
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    code = main(["reproduce", "--out", str(out), "--seed", "3"])
+    assert code == 0
+    return out
+
+
+def test_files_and_csv_contract(paper_run):
+    for name in (
+        "waypoints.csv",
+        "summary.json",
+        "fig2_region.png",
+        "fig3_trajectories.png",
+        "fig4_errors.png",
+    ):
+        path = paper_run / name
+        assert path.exists() and path.stat().st_size > 1000, name
+    assert (paper_run / "fig2_region.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    lines = (paper_run / "waypoints.csv").read_text().splitlines()
+    assert lines[0] == PAPER_COLUMNS == ",".join(CSV_COLUMNS)
+    rows = list(csv.DictReader(lines))
+    sc = Scenario.paper()
+    for scheme in ("baseline1", "alg1", "alg2", "baseline2"):
+        mine = [r for r in rows if r["scheme"] == scheme]
+        assert [int(r["n"]) for r in mine] == list(range(-(sc.num_initial - 1), sc.num_waypoints + 1))
+        assert all(r["covered"] in ("0", "1") for r in mine)
+        assert [r["status"] for r in mine[: sc.num_initial]] == ["initial"] * sc.num_initial
+
+
+def test_csv_radii_recompute_from_its_own_annuli(paper_run):
+    rows = list(csv.DictReader((paper_run / "waypoints.csv").open()))
+    for scheme in ("baseline1", "alg1", "alg2", "baseline2"):
+        mine = [r for r in rows if r["scheme"] == scheme]
+        for i, row in enumerate(mine):
+            prefix = mine[: i + 1]
+            region = ConfidenceRegion.from_annuli(
+                [[float(r["x"]), float(r["y"])] for r in prefix],
+                [float(r["inner"]) for r in prefix],
+                [float(r["outer"]) for r in prefix],
+            )
+            assert float(row["R_relaxed"]) == pytest.approx(relaxed_fast(region).radius_m, rel=1e-12)
+            exact = chebyshev_circle(region)
+            if exact is None:
+                assert math.isnan(float(row["R_exact"]))
+            else:
+                assert float(row["R_exact"]) == pytest.approx(exact.radius_m, rel=1e-12)
+            assert float(row["R_exact"]) <= float(row["R_relaxed"]) * (1 + 1e-9) or exact is None
+
+
+def test_summary_matches_csv(paper_run):
+    summary = json.loads((paper_run / "summary.json").read_text())
+    assert summary["seed"] == 3 and summary["config"]["scenario"] == Scenario.paper().to_dict()
+    rows = list(csv.DictReader((paper_run / "waypoints.csv").open()))
+    for scheme, fin in summary["schemes"].items():
+        last = [r for r in rows if r["scheme"] == scheme][-1]
+        assert fin["R_relaxed"] == pytest.approx(float(last["R_relaxed"]))
+        assert fin["R_exact"] == pytest.approx(float(last["R_exact"]))
+        assert fin["err"] == pytest.approx(float(last["err"]))
+
+
+def test_multi_seed_run_with_config(tmp_path):
+    cfg = tmp_path / "short.toml"
+    cfg.write_text(
+        '[scenario]\nnum_waypoints = 3\n\n[mission]\nestimator = "exact"\n\n'
+        '[planners.alg1]\nformulation = "direct"\n'
+    )
+    summary = reproduce(load_config(cfg), tmp_path / "out", seed=1, seeds=3, workers=1)
+    seeds_csv = (tmp_path / "out" / "seeds.csv").read_text().splitlines()
+    assert seeds_csv[0] == "scheme,seed,n,R_relaxed,R_exact,err,covered,solve_ms"
+    assert len(seeds_csv) == 1 + 4 * 3 * (3 + 3)
+    assert (tmp_path / "out" / "fig5_seeds.png").exists()
+    assert set(summary["seeds"]["final"]) == {"baseline1", "alg1", "alg2", "baseline2"}
+    assert summary["config"]["planners"] == {"alg1": {"formulation": "direct"}}
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        ("[scenario]\nconfidence = 3\n", "[scenario] confidence (alpha) = 3.0 is outside"),
+        ("[planners.alg9]\n", "[planners.alg9]: unknown planner"),
+        ("[planners.alg1]\nc3 = 1\n", "unknown setting 'c3' for planner 'alg1'"),
+        ("[mission]\nestimator = 'guess'\n", "[mission] estimator = 'guess'"),
+        ("[nonsense]\n", "unknown table [nonsense]"),
+        ("not toml = = 1\n", "is not valid TOML"),
+    ],
+)
+def test_bad_config_exits_2_with_one_line(tmp_path, capsys, text, fragment):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(text)
+    code = main(["reproduce", "--config", str(cfg), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("error: ") and err.count("\n") == 1 and fragment in err, err
+    assert not (tmp_path / "o").exists()  # nothing half-written
+
+
+def test_out_must_be_a_directory(tmp_path, capsys):
+    f = tmp_path / "file"
+    f.write_text("keep me")
+    assert main(["reproduce", "--out", str(f)]) == 2
+    assert f.read_text() == "keep me"
+    assert "is not a directory" in capsys.readouterr().err
