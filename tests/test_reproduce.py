@@ -84,7 +84,7 @@ def test_multi_seed_run_with_config(tmp_path):
     )
     summary = reproduce(load_config(cfg), tmp_path / "out", seed=1, seeds=3, workers=1)
     seeds_csv = (tmp_path / "out" / "seeds.csv").read_text().splitlines()
-    assert seeds_csv[0] == "scheme,seed,n,R_relaxed,R_exact,err,covered,solve_ms"
+    assert seeds_csv[0] == "scheme,seed,n,R_relaxed,R_exact,err,covered,solve_ms,x,y"
     assert len(seeds_csv) == 1 + 4 * 3 * (3 + 3)
     assert (tmp_path / "out" / "fig5_seeds.png").exists()
     assert set(summary["seeds"]["final"]) == {"baseline1", "alg1", "alg2", "baseline2"}

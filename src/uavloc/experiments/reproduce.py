@@ -12,9 +12,9 @@ same standardized noise at every waypoint index. Written into the output directo
 * ``fig2_region.png``, ``fig3_trajectories.png``, ``fig4_errors.png``: the paper's figures.
 
 With ``seeds > 1`` the schemes also fly seeds ``seed .. seed + seeds - 1`` on worker processes.
-``seeds.csv`` then holds one row per scheme, seed and waypoint, and ``fig5_seeds.png`` shows
-medians and interquartile bands. ``summary.json`` gains the medians and quartiles of the final
-values.
+``seeds.csv`` then holds one row per scheme, seed and waypoint, ``fig5_seeds.png`` shows medians
+and interquartile bands, and ``claims.md`` sets each claim of Sec. V against the measurements.
+``summary.json`` gains the medians and quartiles of the final values.
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from uavloc.experiments.claims import claims_markdown
 from uavloc.experiments.config import RunConfig
 from uavloc.mission import MissionResult, WaypointRecord, fly
 
@@ -52,7 +53,18 @@ CSV_COLUMNS: tuple[str, ...] = (
     "status",
     "solve_ms",
 )
-SEED_COLUMNS: tuple[str, ...] = ("scheme", "seed", "n", "R_relaxed", "R_exact", "err", "covered", "solve_ms")
+SEED_COLUMNS: tuple[str, ...] = (
+    "scheme",
+    "seed",
+    "n",
+    "R_relaxed",
+    "R_exact",
+    "err",
+    "covered",
+    "solve_ms",
+    "x",
+    "y",
+)
 
 
 def csv_row(rec: WaypointRecord) -> list[Any]:
@@ -109,7 +121,7 @@ def _fly_task(task: _Task) -> list[tuple[Any, ...]]:
         scheme=task.scheme,
     )
     return [
-        (task.scheme, task.seed, r.n, r.R_relaxed, r.R_exact, r.err, int(r.covered), r.solve_ms)
+        (task.scheme, task.seed, r.n, r.R_relaxed, r.R_exact, r.err, int(r.covered), r.solve_ms, r.x, r.y)
         for r in res.records
     ]
 
@@ -226,6 +238,9 @@ def reproduce(
                 )
             last[scheme]["coverage"] = float(np.mean([r[6] for r in finals]))
         summary["seeds"] = {"first": seed, "count": seeds, "final": last}
+        (out_dir / "claims.md").write_text(
+            claims_markdown(rows, config.scenario, seed_list), encoding="utf-8"
+        )
     summary["wall_s"] = round(time.perf_counter() - t0, 2)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     return summary

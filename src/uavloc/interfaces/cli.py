@@ -99,7 +99,7 @@ def reproduce(
         raise ConfigError(f"--workers must be >= 0, got {workers}")
     cfg = load_config(config)
     _check_writable_dir(out)
-    total = len(SCHEMES) * cfg.scenario.num_annuli + (len(SCHEMES) * (seeds - 1) if seeds > 1 else 0)
+    total = len(SCHEMES) * cfg.scenario.num_annuli + (len(SCHEMES) * seeds if seeds > 1 else 0)
     t0 = time.perf_counter()
     with Progress(
         TextColumn("[bold]reproduce"),
