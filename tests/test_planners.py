@@ -128,7 +128,7 @@ def test_sca_ends_at_a_stationary_point_of_its_dc_objective():
     from uavloc.planners.base import Observation
     from uavloc.planners.sca import extreme_point
 
-    obs = Observation(7, np.array([prev]), summary, (summary,), sc)
+    obs = Observation(7, np.array([prev]), summary, (summary,), sc, None)
     plan = planner.plan(obs)
     u = plan.waypoint_m
     s = extreme_point(summary, "exact", np.random.default_rng(0), 1)

@@ -23,10 +23,11 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from uavloc.estimation import RangeStats, ml_estimate
 from uavloc.planners.base import Observation, Planner, RegionSummary
 from uavloc.region import ConfidenceRegion, project, project_by_sampling, relaxed_circle
 from uavloc.scenario import Scenario
-from uavloc.sensing import confidence_interval, noise_std_m, slant_range_m
+from uavloc.sensing import RangeInterval, confidence_interval, noise_std_m, slant_range_m
 
 FloatArray = NDArray[np.float64]
 Estimator = Literal["sampling", "exact"]
@@ -45,11 +46,15 @@ class MissionSettings:
         Gaussian samples for the ``"sampling"`` estimator.
     relaxed_method : {"fast", "sdp"}
         Solver of the relaxed circle (16) recorded and given to planners.
+    score_ml : bool
+        Also compute the maximum-likelihood estimate at every waypoint, to score every planner by
+        the same estimators (``err_ml``); about 5 ms a waypoint.
     """
 
     estimator: Estimator = "sampling"
     projection_samples: int = 200
     relaxed_method: str = "fast"
+    score_ml: bool = True
 
     def __post_init__(self) -> None:
         from uavloc.errors import ConfigError
@@ -67,6 +72,9 @@ class WaypointRecord:
     """One row of a mission: waypoint ``u_n`` and the region ``S_n`` of all annuli up to it.
 
     Lengths in metres; ``solve_ms`` is the planner's wall time for choosing this waypoint.
+    ``err`` is the error of the estimate ``p_proj``; ``err_relaxed``, ``err_exact`` and ``err_ml``
+    are those of the relaxed centre, the exact Chebyshev centre and the ML estimate (nan when
+    undefined), so every planner is scored by the same estimators.
     """
 
     scheme: str
@@ -89,15 +97,25 @@ class WaypointRecord:
     status: str
     iterations: int
     solve_ms: float
+    range_mean: float = math.nan
+    range_std: float = math.nan
+    err_relaxed: float = math.nan
+    err_exact: float = math.nan
+    err_ml: float = math.nan
+    ml_x: float = math.nan
+    ml_y: float = math.nan
     objective: tuple[float, ...] = field(default_factory=tuple, repr=False)
 
 
 @dataclass
 class MissionResult:
-    """A flown mission: its records (initial waypoints first) and final region."""
+    """A flown mission: its records (initial waypoints first) and final region.
+
+    ``seed`` is the integer seed it was flown with (None if it was given a SeedSequence).
+    """
 
     scheme: str
-    seed: int
+    seed: int | None
     scenario: Scenario
     records: list[WaypointRecord]
     summaries: list[RegionSummary]
@@ -151,36 +169,39 @@ class _Sensor:
     def __init__(self, scenario: Scenario, target_m: ArrayLike, rng: np.random.Generator) -> None:
         self.scenario, self.target, self.rng = scenario, np.asarray(target_m, dtype=float), rng
 
-    def annulus(self, waypoint_m: FloatArray) -> tuple[float, float]:
+    def measure(self, waypoint_m: FloatArray) -> RangeInterval:
         sc = self.scenario
         d = float(slant_range_m(waypoint_m, self.target, sc.altitude_m))
         samples = d + float(noise_std_m(d, sc.eta_per_m)) * self.rng.standard_normal(sc.samples_per_waypoint)
-        ci = confidence_interval(samples, sc.altitude_m, sc.interval_level)
-        return float(ci.inner_m), float(ci.outer_m)
+        return confidence_interval(samples, sc.altitude_m, sc.interval_level)
 
 
 def _record(
     scheme: str,
     n: int,
     u: FloatArray,
-    annulus: tuple[float, float],
+    ci: RangeInterval,
     s: RegionSummary,
     target: FloatArray,
-    status: str,
-    iterations: int,
-    solve_s: float,
-    objective: tuple[float, ...] = (),
+    ml: FloatArray | None,
+    plan: tuple[str, int, float, tuple[float, ...]],
 ) -> WaypointRecord:
+    """The record of waypoint ``n``; ``plan`` is the planner's (status, iterations, seconds, objective)."""
     nan = math.nan
     rel_c = s.relaxed.center_m if s.relaxed.ok else (nan, nan)
     ex = s.exact
+
+    def dist(p: ArrayLike) -> float:
+        return float(np.hypot(*(np.asarray(p, dtype=float) - target)))
+
+    status, iterations, solve_s, objective = plan
     return WaypointRecord(
         scheme=scheme,
         n=n,
         x=float(u[0]),
         y=float(u[1]),
-        inner=annulus[0],
-        outer=annulus[1],
+        inner=float(ci.inner_m),
+        outer=float(ci.outer_m),
         R_relaxed=float(s.relaxed.radius_m),
         relaxed_x=float(rel_c[0]),
         relaxed_y=float(rel_c[1]),
@@ -189,12 +210,19 @@ def _record(
         exact_y=float(ex.center_m[1]) if ex else nan,
         est_x=float(s.estimate_m[0]),
         est_y=float(s.estimate_m[1]),
-        err=float(np.hypot(*(s.estimate_m - target))),
+        err=dist(s.estimate_m),
         covered=bool(s.region.contains(target)),
         empty=s.empty,
         status=status,
         iterations=iterations,
         solve_ms=solve_s * 1e3,
+        range_mean=float(ci.mean_m),
+        range_std=float(ci.std_m),
+        err_relaxed=dist(rel_c),
+        err_exact=dist(ex.center_m) if ex else nan,
+        err_ml=dist(ml) if ml is not None else nan,
+        ml_x=float(ml[0]) if ml is not None else nan,
+        ml_y=float(ml[1]) if ml is not None else nan,
         objective=objective,
     )
 
@@ -245,31 +273,45 @@ def fly(
     summaries: list[RegionSummary] = []
     region = ConfidenceRegion.empty_plane()
     waypoints: list[FloatArray] = []
+    means: list[float] = []
+    stds: list[float] = []
     estimate = np.asarray(scenario.takeoff_m, dtype=float)
 
-    def visit(u: FloatArray, n: int, status: str, iterations: int, solve_s: float, objective=()) -> None:
+    def ranges() -> RangeStats:
+        k = len(means)
+        return RangeStats(
+            np.array(waypoints).reshape(k, 2),
+            np.array(means),
+            np.array(stds),
+            np.full(k, scenario.samples_per_waypoint),
+        )
+
+    def visit(u: FloatArray, n: int, plan: tuple[str, int, float, tuple[float, ...]]) -> None:
         nonlocal region, estimate
-        annulus = sensor.annulus(u)
-        region = region.with_annulus(u, *annulus)
+        ci = sensor.measure(u)
+        region = region.with_annulus(u, float(ci.inner_m), float(ci.outer_m))
         waypoints.append(u)
+        means.append(float(ci.mean_m))
+        stds.append(float(ci.std_m))
         summary = summarize(region, settings, est_rng, estimate)
         estimate = summary.estimate_m
         summaries.append(summary)
-        rec = _record(scheme, n, u, annulus, summary, target, status, iterations, solve_s, tuple(objective))
+        ml = ml_estimate(ranges(), scenario) if settings.score_ml else None
+        rec = _record(scheme, n, u, ci, summary, target, ml, plan)
         records.append(rec)
         if on_waypoint is not None:
             on_waypoint(rec)
 
     n_init = scenario.num_initial
     for i, u in enumerate(scenario.initial_waypoints_m):
-        visit(np.asarray(u, dtype=float), i - (n_init - 1), "initial", 0, 0.0)
+        visit(np.asarray(u, dtype=float), i - (n_init - 1), ("initial", 0, 0.0, ()))
     for n in range(1, scenario.num_waypoints + 1):
-        obs = Observation(n, np.array(waypoints), summaries[-1], tuple(summaries), scenario)
+        obs = Observation(n, np.array(waypoints), summaries[-1], tuple(summaries), scenario, ranges())
         plan = planner.choose(obs)
-        visit(plan.waypoint_m, n, plan.status, plan.iterations, plan.solve_s, plan.objective)
+        visit(plan.waypoint_m, n, (plan.status, plan.iterations, plan.solve_s, tuple(plan.objective)))
     return MissionResult(
         scheme,
-        int(root.entropy) if isinstance(seed, np.random.SeedSequence) else int(seed),
+        None if isinstance(seed, np.random.SeedSequence) else int(seed),
         scenario,
         records,
         summaries,

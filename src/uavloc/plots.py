@@ -225,3 +225,89 @@ def seeds_figure(n: np.ndarray, stats: dict[str, dict[str, np.ndarray]], path: P
     fig.savefig(path, dpi=130)
     plt.close(fig)
     return path
+
+
+def report_figures(out: Path, groups, labels, stat_table, coverage_rows, finals) -> list[str]:
+    """The study report's figures; returns their file names.
+
+    ``stat_table[(planner, family, metric)][n]`` holds summaries with ``median``, ``ci_low`` and
+    ``ci_high``; ``coverage_rows`` are ``coverage.csv`` rows; ``finals[(planner, family)][metric]``
+    the final values per episode.
+    """
+    name = lambda p, f: f"{style(p)[0]} ({labels[f]})" if labels[f] else style(p)[0]  # noqa: E731
+    files = []
+    fig, axes = plt.subplots(1, 3, figsize=(17, 5), sharex=True)
+    for ax, metric, title in zip(
+        axes,
+        ("err", "R_exact", "R_relaxed"),
+        (r"error of $\hat p_{proj}$", "exact Chebyshev radius", "relaxed radius"),
+        strict=True,
+    ):
+        for p, f in groups:
+            per = stat_table[(p, f, metric)]
+            n = np.array(sorted(per))
+            med = np.array([per[k].median for k in n])
+            lo = np.array([per[k].ci_low for k in n])
+            hi = np.array([per[k].ci_high for k in n])
+            _, color, marker = style(p)
+            ax.semilogy(n, np.maximum(med, 1e-3), color=color, marker=marker, ms=4, label=name(p, f))
+            ax.fill_between(n, np.maximum(lo, 1e-3), np.maximum(hi, 1e-3), color=color, alpha=0.18)
+        ax.set_title(f"{title}: median, 95% bootstrap interval", fontsize=10)
+        ax.set_xlabel("waypoint n")
+        ax.set_ylabel("metres (log scale)")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.grid(alpha=0.3, which="both")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "fig_errors.png", dpi=120)
+    plt.close(fig)
+    files.append("fig_errors.png")
+
+    fig, axes = plt.subplots(1, 3, figsize=(17, 5))
+    for ax, metric, title in zip(
+        axes,
+        ("err", "R_exact", "R_relaxed"),
+        ("final error of p_proj", "final exact radius", "final relaxed radius"),
+        strict=True,
+    ):
+        data = [np.asarray([v for v in finals[g][metric] if np.isfinite(v)]) for g in groups]
+        ax.boxplot([np.maximum(d, 1e-3) for d in data], showfliers=True)
+        ax.set_xticks(
+            range(1, len(groups) + 1),
+            [f"{p}\n{labels[f]}" if labels[f] else p for p, f in groups],
+            rotation=30,
+            fontsize=8,
+        )
+        ax.set_yscale("log")
+        ax.set_title(title)
+        ax.set_ylabel("metres (log scale)")
+        ax.grid(alpha=0.3, which="both", axis="y")
+    fig.tight_layout()
+    fig.savefig(out / "fig_final_boxplots.png", dpi=120)
+    plt.close(fig)
+    files.append("fig_final_boxplots.png")
+
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for p, f in groups:
+        rows = [r for r in coverage_rows if r[0] == p and r[1] == labels[f]]
+        n = np.array([r[2] for r in rows])
+        _, color, marker = style(p)
+        ax.plot(n, [r[4] for r in rows], color=color, marker=marker, ms=4, label=name(p, f))
+        ax.fill_between(n, [r[5] for r in rows], [r[6] for r in rows], color=color, alpha=0.12)
+    first = [r for r in coverage_rows if r[0] == groups[0][0] and r[1] == labels[groups[0][1]]]
+    ax.plot([r[2] for r in first], [r[7] for r in first], "k--", lw=2, label=r"expected level$^K$")
+    ax.set_xlabel("waypoint n")
+    ax.set_ylabel(r"fraction of episodes with $p_s \in S_n$")
+    ax.set_title(
+        "Coverage of the confidence region (95% Wilson bands)\n"
+        "planners of one target share its measurement noise, so their curves mostly coincide",
+        fontsize=10,
+    )
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "fig_coverage.png", dpi=120)
+    plt.close(fig)
+    files.append("fig_coverage.png")
+    return files

@@ -113,6 +113,9 @@ class _Task:
 
 def _fly_task(task: _Task) -> list[tuple[Any, ...]]:
     """Worker: fly one scheme on one seed; return its per-waypoint values."""
+    from uavloc.runtime import single_threaded_blas
+
+    single_threaded_blas()
     res = fly(
         task.config.scenario,
         task.config.planner(task.scheme),

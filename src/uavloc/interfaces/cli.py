@@ -86,8 +86,6 @@ def reproduce(
     import os
     import time
 
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
     from uavloc.errors import ConfigError
     from uavloc.experiments.config import load_config
     from uavloc.experiments.reproduce import SCHEMES
@@ -101,14 +99,9 @@ def reproduce(
     _check_writable_dir(out)
     total = len(SCHEMES) * cfg.scenario.num_annuli + (len(SCHEMES) * seeds if seeds > 1 else 0)
     t0 = time.perf_counter()
-    with Progress(
-        TextColumn("[bold]reproduce"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("steps"),
-        TimeElapsedColumn(),
-        transient=False,
-    ) as bar:
+    from uavloc.interfaces.progress import progress_bar
+
+    with progress_bar("reproduce", "steps") as bar:
         task = bar.add_task("run", total=total)
         summary = run(
             cfg,
@@ -133,6 +126,108 @@ def _fmt(x: float | None) -> str:
 def _check_writable_dir(path: Path) -> None:
     if path.exists() and not path.is_dir():
         raise InputError(f"--out {str(path)!r} exists and is not a directory")
+
+
+@app.command()
+def sweep(
+    config: Annotated[
+        Path | None, typer.Argument(help="Sweep TOML: [sweep], [scenario], [mission], [planners.NAME].")
+    ] = None,
+    db: Annotated[Path, typer.Option(help="SQLite file for the results (created or resumed).")] = Path(
+        "study.db"
+    ),
+    workers: Annotated[int, typer.Option(help="Local worker processes (default: all cores).")] = 0,
+    scheduler: Annotated[
+        str | None, typer.Option(help="dask.distributed scheduler, e.g. tcp://HOST:PORT.")
+    ] = None,
+    planners: Annotated[str | None, typer.Option(help="Comma-separated planners (default: all).")] = None,
+    targets: Annotated[int | None, typer.Option(help="Number of random targets in the area.")] = None,
+    seeds: Annotated[int | None, typer.Option(help="Seeds per scenario and planner.")] = None,
+    seed: Annotated[int | None, typer.Option(help="Root seed (targets and episode streams).")] = None,
+) -> None:
+    """Monte-Carlo sweep over scenarios x planners x seeds into an SQLite file; re-running resumes."""
+    import os
+    import tomllib
+
+    from uavloc.errors import ConfigError
+    from uavloc.experiments.store import Store
+    from uavloc.experiments.sweep import episodes_per_second, load_sweep, run_sweep
+
+    data: dict = {}
+    source = "command line"
+    if config is not None:
+        try:
+            data = tomllib.loads(config.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ConfigError(f"config file {str(config)!r} does not exist") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"cannot read config file {str(config)!r}: {exc}") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"config file {str(config)!r} is not valid TOML: {exc}") from None
+        source = str(config)
+    if workers < 0:
+        raise ConfigError(f"--workers must be >= 0, got {workers}")
+    overrides = {
+        "planners": tuple(p.strip() for p in planners.split(",") if p.strip()) if planners else None,
+        "targets": targets,
+        "seeds": seeds,
+        "seed": seed,
+    }
+    cfg, spec = load_sweep(data, source, overrides)
+    n_workers = workers or os.cpu_count() or 1
+    if scheduler is not None and not scheduler.strip():
+        raise ConfigError("--scheduler needs an address such as tcp://HOST:PORT")
+    from uavloc.interfaces.progress import progress_bar
+
+    with Store(db) as store, progress_bar("sweep", "episodes") as bar:
+        task = bar.add_task("sweep", total=None)
+
+        def progress(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        report = run_sweep(store, cfg, spec, workers=n_workers, scheduler=scheduler, progress=progress)
+    where = scheduler or f"{n_workers} local worker(s)"
+    if report.written:
+        rate = episodes_per_second(report)
+        print(
+            f"{report.written} episode(s) flown on {where} in {report.wall_s:.1f} s ({rate:.2f}/s); "
+            f"{report.skipped} already in {db}; {report.total} in the sweep"
+        )
+    elif not report.interrupted:
+        print(f"nothing to fly: all {report.total} episode(s) of the sweep are already in {db}")
+    if report.failures:
+        first = report.failures[0]
+        print(
+            f"error: {len(report.failures)} episode(s) failed and were not stored (a re-run retries them); "
+            f"first: {first.key[1]} seed {first.key[4]}: {first.message}",
+            file=sys.stderr,
+        )
+        raise typer.Exit(1)
+    if report.interrupted:
+        print(
+            f"interrupted: kept the {report.written} finished episode(s); run the same command to resume",
+            file=sys.stderr,
+        )
+        raise typer.Exit(130)
+
+
+@app.command()
+def report(
+    db: Annotated[Path, typer.Argument(help="Study database written by `uavloc sweep`.")],
+    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("results/report"),
+    accuracy: Annotated[float, typer.Option(help="Accuracy for 'waypoints needed', metres.")] = 1.0,
+    seed: Annotated[int, typer.Option(help="Seed of the bootstrap resampling.")] = 0,
+) -> None:
+    """Statistics of a study: report.md, CSVs (episodes.csv, ...) and figures."""
+    from uavloc.experiments.report import build_report
+
+    if not db.is_file():
+        raise InputError(f"study database {str(db)!r} does not exist")
+    if not (accuracy > 0):
+        raise InputError(f"--accuracy must be > 0, got {accuracy}")
+    _check_writable_dir(out)
+    info = build_report(db, out, accuracy, seed)
+    print(f"wrote {out}/report.md and {len(info['files']) - 1} more files from {info['episodes']} episodes")
 
 
 @app.command()
@@ -164,6 +259,9 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else list(argv)
     if not args:
         args = ["--help"]
+    from uavloc.runtime import single_threaded_blas
+
+    single_threaded_blas()
     try:
         rv = app(args=args, standalone_mode=False, prog_name="uavloc")
     except UavlocError as exc:

@@ -10,6 +10,14 @@ import dataclasses
 from uavloc.errors import ConfigError
 from uavloc.planners.aco import ACOSettings, Algorithm1, Baseline1
 from uavloc.planners.base import Observation, Plan, Planner, RegionSummary, infeasibility, project_to_step_set
+from uavloc.planners.peers import (
+    CRBPlanner,
+    CRBSettings,
+    LawnmowerPlanner,
+    LawnmowerSettings,
+    OrbitPlanner,
+    OrbitSettings,
+)
 from uavloc.planners.sca import Algorithm2, Baseline2, SCASettings
 
 PLANNERS: dict[str, type[Planner]] = {
@@ -17,6 +25,9 @@ PLANNERS: dict[str, type[Planner]] = {
     "alg1": Algorithm1,
     "alg2": Algorithm2,
     "baseline2": Baseline2,
+    "crb": CRBPlanner,
+    "orbit": OrbitPlanner,
+    "lawnmower": LawnmowerPlanner,
 }
 
 
@@ -50,7 +61,13 @@ __all__ = [
     "Algorithm2",
     "Baseline1",
     "Baseline2",
+    "CRBPlanner",
+    "CRBSettings",
+    "LawnmowerPlanner",
+    "LawnmowerSettings",
     "Observation",
+    "OrbitPlanner",
+    "OrbitSettings",
     "Plan",
     "Planner",
     "RegionSummary",

@@ -19,6 +19,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from uavloc.estimation import RangeStats
 from uavloc.region import ConfidenceRegion, RelaxedCircle
 from uavloc.region.exact import Circle
 from uavloc.scenario import Scenario
@@ -76,6 +77,8 @@ class Observation:
         Summaries of every earlier region ``S_k`` in flight order (``history[-1] is summary``).
     scenario : Scenario
         The mission's parameters. ``target_m`` is for planners that know the target only.
+    ranges : RangeStats
+        Sample mean, standard deviation and count of the ranges of every waypoint so far.
     """
 
     n: int
@@ -83,6 +86,7 @@ class Observation:
     summary: RegionSummary
     history: tuple[RegionSummary, ...]
     scenario: Scenario
+    ranges: RangeStats
 
     @property
     def previous_m(self) -> FloatArray:

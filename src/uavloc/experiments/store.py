@@ -1,0 +1,263 @@
+"""The embedded results store: one SQLite file per study.
+
+Tables:
+
+* ``runs``: one row per ``uavloc sweep`` invocation (time, package version, configuration);
+* ``scenarios``: every scenario's parameters, by digest;
+* ``configs``: every (mission + planner) settings block, by digest;
+* ``episodes``: one row per finished episode, unique on its key
+  ``(scenario, planner, config, root_seed, seed)``, with its final numbers;
+* ``waypoints``: one row per waypoint of each episode.
+
+An episode and its waypoints are written in **one transaction**, so a process killed at any moment
+leaves either the whole episode or nothing of it. The database runs in WAL mode, so a report may
+read it while a sweep writes. Writing an episode whose key is already present changes nothing
+(no duplicate rows), which is what makes re-running a sweep resume it.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from uavloc.errors import ConfigError
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS runs (
+    id INTEGER PRIMARY KEY, started_at TEXT NOT NULL, version TEXT NOT NULL, config TEXT NOT NULL,
+    finished_at TEXT, wall_s REAL, written INTEGER, interrupted INTEGER);
+CREATE TABLE IF NOT EXISTS scenarios (digest TEXT PRIMARY KEY, params TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS configs (digest TEXT PRIMARY KEY, planner TEXT NOT NULL, settings TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS episodes (
+    id INTEGER PRIMARY KEY,
+    scenario TEXT NOT NULL REFERENCES scenarios(digest),
+    planner TEXT NOT NULL,
+    config TEXT NOT NULL REFERENCES configs(digest),
+    root_seed INTEGER NOT NULL,
+    seed INTEGER NOT NULL,
+    target_x REAL NOT NULL,
+    target_y REAL NOT NULL,
+    final_err REAL,
+    final_R_relaxed REAL,
+    final_R_exact REAL,
+    covered INTEGER NOT NULL,
+    fallbacks INTEGER NOT NULL,
+    wall_s REAL NOT NULL,
+    version TEXT NOT NULL,
+    finished_at TEXT NOT NULL,
+    UNIQUE (scenario, planner, config, root_seed, seed));
+CREATE TABLE IF NOT EXISTS waypoints (
+    episode INTEGER NOT NULL REFERENCES episodes(id),
+    n INTEGER NOT NULL,
+    x REAL, y REAL, inner REAL, outer REAL,
+    R_relaxed REAL, R_exact REAL,
+    est_x REAL, est_y REAL, err REAL,
+    err_relaxed REAL, err_exact REAL, err_ml REAL,
+    covered INTEGER, empty INTEGER, status TEXT, iterations INTEGER, solve_ms REAL,
+    PRIMARY KEY (episode, n));
+"""
+
+WAYPOINT_COLUMNS: tuple[str, ...] = (
+    "n",
+    "x",
+    "y",
+    "inner",
+    "outer",
+    "R_relaxed",
+    "R_exact",
+    "est_x",
+    "est_y",
+    "err",
+    "err_relaxed",
+    "err_exact",
+    "err_ml",
+    "covered",
+    "empty",
+    "status",
+    "iterations",
+    "solve_ms",
+)
+EPISODE_COLUMNS: tuple[str, ...] = (
+    "scenario",
+    "planner",
+    "config",
+    "root_seed",
+    "seed",
+    "target_x",
+    "target_y",
+    "final_err",
+    "final_R_relaxed",
+    "final_R_exact",
+    "covered",
+    "fallbacks",
+    "wall_s",
+    "version",
+    "finished_at",
+)
+EpisodeKey = tuple[str, str, str, int, int]  # scenario digest, planner, config digest, root seed, seed
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """A finished episode, ready to store: its key, scenario, settings, summary and waypoint rows."""
+
+    key: EpisodeKey
+    scenario_params: dict[str, Any]
+    settings: dict[str, Any]
+    target: tuple[float, float]
+    final: dict[str, Any]
+    waypoints: list[tuple[Any, ...]]  # in WAYPOINT_COLUMNS order
+    wall_s: float
+
+
+def _null(x: Any) -> Any:
+    """SQLite stores NaN as NULL; keep them apart from real numbers explicitly."""
+    return None if isinstance(x, float) and x != x else x
+
+
+class Store:
+    """A study's SQLite file. Use as a context manager, or call :meth:`close`."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        if self.path.exists() and self.path.is_dir():
+            raise ConfigError(f"--db {str(self.path)!r} is a directory, not a database file")
+        if not self.path.parent.exists():
+            raise ConfigError(f"the directory of --db {str(self.path)!r} does not exist")
+        try:
+            self.conn = sqlite3.connect(self.path, timeout=30.0)
+            self.conn.execute("PRAGMA journal_mode=WAL")
+            self.conn.execute("PRAGMA synchronous=NORMAL")
+            self.conn.execute("PRAGMA foreign_keys=ON")
+            self.conn.executescript(SCHEMA)
+        except sqlite3.DatabaseError as exc:
+            raise ConfigError(f"{str(self.path)!r} is not a uavloc study database: {exc}") from None
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the connection."""
+        self.conn.close()
+
+    # ------------------------------------------------------------------ writing
+    def start_run(self, version: str, config: dict[str, Any]) -> int:
+        """Record that a sweep started, with its configuration and package version; return the run id."""
+        with self.conn:
+            cur = self.conn.execute(
+                "INSERT INTO runs (started_at, version, config) VALUES (?, ?, ?)",
+                (time.strftime("%Y-%m-%dT%H:%M:%S%z"), version, json.dumps(config, sort_keys=True)),
+            )
+        return int(cur.lastrowid)
+
+    def finish_run(self, run: int, wall_s: float, written: int, interrupted: bool) -> None:
+        """Record how a sweep run ended."""
+        with self.conn:
+            self.conn.execute(
+                "UPDATE runs SET finished_at = ?, wall_s = ?, written = ?, interrupted = ? WHERE id = ?",
+                (time.strftime("%Y-%m-%dT%H:%M:%S%z"), wall_s, written, int(interrupted), run),
+            )
+
+    def finished_keys(self) -> set[EpisodeKey]:
+        """Keys of every episode already stored."""
+        rows = self.conn.execute("SELECT scenario, planner, config, root_seed, seed FROM episodes")
+        return {(s, p, c, int(r), int(e)) for s, p, c, r, e in rows}
+
+    def write(self, result: EpisodeResult, version: str) -> bool:
+        """Store one finished episode in one transaction; return False if its key was already there."""
+        scenario, planner, config, root_seed, seed = result.key
+        fin = result.final
+        try:
+            with self.conn:
+                self.conn.execute(
+                    "INSERT OR IGNORE INTO scenarios VALUES (?, ?)",
+                    (scenario, json.dumps(result.scenario_params, sort_keys=True)),
+                )
+                self.conn.execute(
+                    "INSERT OR IGNORE INTO configs VALUES (?, ?, ?)",
+                    (config, planner, json.dumps(result.settings, sort_keys=True)),
+                )
+                values = (
+                    scenario,
+                    planner,
+                    config,
+                    root_seed,
+                    seed,
+                    result.target[0],
+                    result.target[1],
+                    _null(fin["err"]),
+                    _null(fin["R_relaxed"]),
+                    _null(fin["R_exact"]),
+                    int(fin["covered"]),
+                    int(fin["fallbacks"]),
+                    result.wall_s,
+                    version,
+                    time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                )
+                marks = ", ".join("?" * len(values))
+                cur = self.conn.execute(
+                    f"INSERT INTO episodes ({', '.join(EPISODE_COLUMNS)}) VALUES ({marks})", values
+                )
+                episode = cur.lastrowid
+                self.conn.executemany(
+                    f"INSERT INTO waypoints (episode, {', '.join(WAYPOINT_COLUMNS)}) VALUES "
+                    f"({', '.join('?' * (len(WAYPOINT_COLUMNS) + 1))})",
+                    [(episode, *(_null(v) for v in row)) for row in result.waypoints],
+                )
+        except sqlite3.IntegrityError:
+            return False  # the same episode finished twice (e.g. a resubmitted task): keep the first
+        return True
+
+    # ------------------------------------------------------------------ reading
+    def query(self, sql: str, params: Sequence[Any] | None = None) -> list[tuple[Any, ...]]:
+        """Run a read-only query and return its rows."""
+        return list(self.conn.execute(sql, params or ()))
+
+    def episodes(self) -> list[dict[str, Any]]:
+        """Every episode with its scenario parameters, sorted by planner, target and seed."""
+        keys = (
+            "id",
+            "planner",
+            "seed",
+            "root_seed",
+            "target_x",
+            "target_y",
+            "final_err",
+            "final_R_relaxed",
+            "final_R_exact",
+            "covered",
+            "fallbacks",
+            "wall_s",
+            "params",
+            "scenario",
+            "config",
+        )
+        cols = ", ".join(f"s.{k}" if k == "params" else f"e.{k}" for k in keys)
+        rows = self.conn.execute(
+            f"SELECT {cols} FROM episodes e JOIN scenarios s ON s.digest = e.scenario"
+            " ORDER BY e.planner, e.target_x, e.target_y, e.root_seed, e.seed, e.scenario"
+        )
+        out = []
+        for row in rows:
+            item = dict(zip(keys, row, strict=True))
+            item["params"] = json.loads(item["params"])
+            out.append(item)
+        return out
+
+    def waypoint_rows(self, columns: Iterable[str] = WAYPOINT_COLUMNS) -> list[tuple[Any, ...]]:
+        """``(episode, planner, *columns)`` of every waypoint, sorted by episode and n."""
+        cols = ", ".join(f"w.{c}" for c in columns)
+        return list(
+            self.conn.execute(
+                f"SELECT w.episode, e.planner, {cols} FROM waypoints w JOIN episodes e ON e.id = w.episode"
+                " ORDER BY w.episode, w.n"
+            )
+        )

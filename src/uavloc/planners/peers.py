@@ -1,0 +1,208 @@
+"""Peer planners: the approximate CRB of the paper's ref. [9] line of work, an orbit, a lawnmower.
+
+* ``crb``: plug the maximum-likelihood estimate of the target (all range samples so far) into the
+  Cramer-Rao bound, and choose the next waypoint in ``U_n`` minimizing ``tr(F^-1)`` of all
+  measurements including the candidate's. The candidate's information is rank one, so the bound
+  has a closed form per candidate (Sherman-Morrison). The search is a polar grid over ``U_n``,
+  then a finer grid around the best point.
+* ``orbit``: fly to a circle of fixed radius around the current estimate ``p_proj``, then advance
+  along it by one step (a chord of the step length) per waypoint, counter-clockwise.
+* ``lawnmower``: a static boustrophedon sweep of the area in lanes parallel to x, starting at the
+  take-off point, flown at one full step per waypoint; it ignores the measurements.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uavloc.errors import ConfigError
+from uavloc.estimation import crb_with_candidates, fisher_information, ml_estimate
+from uavloc.planners.base import Observation, Plan, Planner, project_to_step_set, toward
+from uavloc.scenario import Scenario
+
+FloatArray = NDArray[np.float64]
+
+
+def step_set_grid(
+    previous_m: FloatArray,
+    scenario: Scenario,
+    rings: int,
+    angles: int,
+    radius_m: float | None = None,
+    center_m: FloatArray | None = None,
+) -> FloatArray:
+    """Polar grid points of ``U_n(previous_m)`` (and of a smaller disk around ``center_m``), inside it."""
+    r = scenario.step_m if radius_m is None else radius_m
+    c = previous_m if center_m is None else center_m
+    rad = r * np.arange(1, rings + 1) / rings
+    ang = 2 * np.pi * np.arange(angles) / angles
+    pts = c + np.stack([np.outer(rad, np.cos(ang)), np.outer(rad, np.sin(ang))], axis=-1).reshape(-1, 2)
+    pts = np.vstack([c[None, :], pts])
+    lx, ly = scenario.area_m
+    ok = (
+        (pts[:, 0] >= 0)
+        & (pts[:, 0] <= lx)
+        & (pts[:, 1] >= 0)
+        & (pts[:, 1] <= ly)
+        & (np.hypot(*(pts - previous_m).T) <= scenario.step_m)
+    )
+    return pts[ok]
+
+
+@dataclass(frozen=True)
+class CRBSettings:
+    """Settings of the approximate-CRB planner.
+
+    Attributes
+    ----------
+    rings, angles : int
+        Polar grid over ``U_n`` (plus the hover point).
+    refine : int
+        Refinement passes, each a polar grid of a quarter of the previous radius around the best.
+    grid_step_m : float
+        Spacing of the ML estimate's global grid, metres.
+    """
+
+    rings: int = 6
+    angles: int = 36
+    refine: int = 3
+    grid_step_m: float = 25.0
+
+    def __post_init__(self) -> None:
+        if self.rings < 1 or self.angles < 3 or self.refine < 0 or self.grid_step_m <= 0:
+            raise ConfigError("rings must be >= 1, angles >= 3, refine >= 0 and grid_step_m > 0")
+
+
+class CRBPlanner(Planner):
+    """Next waypoint minimizing the CRB at the ML estimate (the paper's ref. [9] approach)."""
+
+    name: ClassVar[str] = "crb"
+    settings_class: ClassVar[type] = CRBSettings
+
+    def __init__(self, settings: CRBSettings | None = None) -> None:
+        self.settings = settings or CRBSettings()
+
+    def plan(self, obs: Observation) -> Plan:
+        """Choose ``u_n`` (see the class docstring)."""
+        sc, st = obs.scenario, self.settings
+        estimate = ml_estimate(obs.ranges, sc, st.grid_step_m)
+        base = fisher_information(estimate, obs.ranges.waypoints_m, obs.ranges.count, sc)
+        m = sc.samples_per_waypoint
+        cands = step_set_grid(obs.previous_m, sc, st.rings, st.angles)
+        values = crb_with_candidates(estimate, base, cands, m, sc)
+        best = cands[int(np.argmin(values))]
+        radius = sc.step_m / st.rings
+        trace = [float(values.min())]
+        for _ in range(st.refine):
+            local = step_set_grid(obs.previous_m, sc, 3, 12, radius_m=radius, center_m=best)
+            vals = crb_with_candidates(estimate, base, local, m, sc)
+            if vals.min() < trace[-1]:
+                best, trace = local[int(np.argmin(vals))], [*trace, float(vals.min())]
+            radius /= 4.0
+        return Plan(project_to_step_set(best, obs.previous_m, sc), "optimal", st.refine, tuple(trace))
+
+
+@dataclass(frozen=True)
+class OrbitSettings:
+    """Settings of the orbit planner.
+
+    Attributes
+    ----------
+    radius_m : float
+        Orbit radius around the estimate, metres. The default equals the paper's altitude: at a
+        ground distance of about ``h`` the annulus of Table I is thinnest (~0.5 m).
+    """
+
+    radius_m: float = 100.0
+
+    def __post_init__(self) -> None:
+        if not self.radius_m > 0:
+            raise ConfigError(f"radius_m = {self.radius_m} must be > 0")
+
+
+class OrbitPlanner(Planner):
+    """Circle the current estimate ``p_proj`` at a fixed radius."""
+
+    name: ClassVar[str] = "orbit"
+    settings_class: ClassVar[type] = OrbitSettings
+
+    def __init__(self, settings: OrbitSettings | None = None) -> None:
+        self.settings = settings or OrbitSettings()
+
+    def plan(self, obs: Observation) -> Plan:
+        """Choose ``u_n`` (see the class docstring)."""
+        sc, r = obs.scenario, self.settings.radius_m
+        center = obs.summary.estimate_m
+        offset = obs.previous_m - center
+        dist = float(np.hypot(*offset))
+        if dist > r + 0.5 * sc.step_m or dist < 1e-9:
+            # Not on the orbit yet: head for its nearest point.
+            direction = offset / dist if dist > 1e-9 else np.array([1.0, 0.0])
+            return Plan(toward(center + r * direction, obs.previous_m, sc), "approach")
+        theta = math.atan2(offset[1], offset[0]) + 2.0 * math.asin(min(1.0, sc.step_m / (2.0 * r)))
+        goal = center + r * np.array([math.cos(theta), math.sin(theta)])
+        return Plan(project_to_step_set(goal, obs.previous_m, sc), "orbit")
+
+
+@dataclass(frozen=True)
+class LawnmowerSettings:
+    """Settings of the lawnmower sweep.
+
+    Attributes
+    ----------
+    lane_spacing_m : float
+        Distance between the sweep's parallel lanes, metres.
+    """
+
+    lane_spacing_m: float = 200.0
+
+    def __post_init__(self) -> None:
+        if not self.lane_spacing_m > 0:
+            raise ConfigError(f"lane_spacing_m = {self.lane_spacing_m} must be > 0")
+
+
+class LawnmowerPlanner(Planner):
+    """A static sweep of the area: lanes parallel to x, one full step along the path per waypoint."""
+
+    name: ClassVar[str] = "lawnmower"
+    settings_class: ClassVar[type] = LawnmowerSettings
+
+    def __init__(self, settings: LawnmowerSettings | None = None) -> None:
+        self.settings = settings or LawnmowerSettings()
+        self._path: FloatArray = np.zeros((0, 2))
+        self._travelled_m = 0.0
+
+    def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
+        """Start a mission: lay out the sweep from the take-off point."""
+        super().reset(scenario, rng)
+        lx, ly = scenario.area_m
+        x0, y0 = scenario.takeoff_m
+        lanes = np.arange(y0, ly + 1e-9, self.settings.lane_spacing_m)
+        corners = [(x0, y0)]
+        for i, y in enumerate(lanes):
+            near, far = (0.0, lx) if i % 2 == 0 else (lx, 0.0)
+            if i > 0:
+                corners.append((near, y))
+            corners.append((far, y))
+        self._path = np.array(corners)
+        self._travelled_m = 0.0
+
+    def _point_at(self, s: float) -> FloatArray:
+        seg = np.diff(self._path, axis=0)
+        lengths = np.hypot(seg[:, 0], seg[:, 1])
+        cum = np.concatenate([[0.0], np.cumsum(lengths)])
+        s = min(s, float(cum[-1]))
+        i = min(int(np.searchsorted(cum, s, side="right")) - 1, len(seg) - 1)
+        frac = (s - cum[i]) / lengths[i] if lengths[i] > 0 else 0.0
+        return self._path[i] + frac * seg[i]
+
+    def plan(self, obs: Observation) -> Plan:
+        """Choose ``u_n``: the point one step further along the sweep."""
+        self._travelled_m += obs.scenario.step_m
+        goal = self._point_at(self._travelled_m)
+        return Plan(project_to_step_set(goal, obs.previous_m, obs.scenario), "sweep")

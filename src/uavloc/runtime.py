@@ -1,0 +1,21 @@
+"""Process-wide runtime settings of uavloc's own processes (the CLI and its workers)."""
+
+from __future__ import annotations
+
+_BLAS_LIMITED = False
+
+
+def single_threaded_blas() -> None:
+    """Limit BLAS to one thread in this process (idempotent).
+
+    Every linear-algebra call in uavloc is tiny. OpenBLAS's extra threads do not help; they spin
+    while idle, and with one worker process per core they steal the other worker's core (a
+    2-worker sweep ran 2x slower). The command line and the sweep and reproduction workers call
+    this; library users keep their own settings.
+    """
+    global _BLAS_LIMITED
+    if not _BLAS_LIMITED:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(limits=1, user_api="blas")
+        _BLAS_LIMITED = True

@@ -1,0 +1,148 @@
+"""`uavloc report` statistics against numpy on a small database with known values."""
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from uavloc.experiments.report import build_report, summarize, wilson
+from uavloc.experiments.store import EpisodeResult, Store
+from uavloc.interfaces.cli import main
+from uavloc.scenario import Scenario
+
+SC = Scenario.paper().replace(num_waypoints=2)
+NS = [-2, -1, 0, 1, 2]
+
+
+def _known_db(path, rng):
+    """Two planners x 7 episodes; waypoint values drawn here, so the test knows them."""
+    truth = {}
+    with Store(path) as store:
+        for planner in ("alpha", "beta"):
+            for seed in range(7):
+                target = (float(rng.uniform(0, 1000)), float(rng.uniform(0, 1000)))
+                sc = SC.replace(target_m=target)
+                rows = []
+                for n in NS:
+                    err, rr, rx = rng.lognormal(0, 1, 3) * (10.0 if planner == "alpha" else 1.0)
+                    covered = int(rng.random() < 0.7)
+                    rows.append(
+                        (
+                            n,
+                            0.0,
+                            0.0,
+                            1.0,
+                            2.0,
+                            rr + rx,
+                            rx,
+                            0.0,
+                            0.0,
+                            err,
+                            err * 2,
+                            err * 3,
+                            err / 2,
+                            covered,
+                            0,
+                            "optimal",
+                            1,
+                            float(seed + n),
+                        )
+                    )
+                    truth.setdefault((planner, n), []).append((err, rr + rx, rx, covered, float(seed + n)))
+                last = rows[-1]
+                result = EpisodeResult(
+                    (sc.digest(), planner, "cfg", 1, seed),
+                    sc.to_dict(),
+                    {},
+                    target,
+                    {
+                        "err": last[9],
+                        "R_relaxed": last[5],
+                        "R_exact": last[6],
+                        "covered": bool(last[13]),
+                        "fallbacks": 0,
+                    },
+                    rows,
+                    0.1,
+                )
+                assert store.write(result, "test")
+    return truth
+
+
+def test_summary_helpers_against_numpy():
+    rng = np.random.default_rng(0)
+    v = rng.lognormal(0, 1, 31)
+    s = summarize([*list(v), math.nan], rng)
+    assert s.count == 31 and s.median == np.median(v) and s.mean == pytest.approx(v.mean())
+    assert (s.q25, s.q75) == tuple(np.percentile(v, [25, 75]))
+    assert s.ci_low <= s.median <= s.ci_high and v.min() <= s.ci_low and s.ci_high <= v.max()
+    low, high = wilson(7, 10)
+    # Wilson interval by hand: (p + z^2/2n +- z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)
+    z, n, p = 1.959963984540054, 10, 0.7
+    centre, half = (
+        (p + z * z / (2 * n)) / (1 + z * z / n),
+        z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n),
+    )
+    assert (low, high) == pytest.approx((centre - half, centre + half), rel=1e-9)
+
+
+def test_report_statistics_match_numpy(tmp_path):
+    truth = _known_db(tmp_path / "k.db", np.random.default_rng(42))
+    build_report(tmp_path / "k.db", tmp_path / "out", accuracy_m=2.0, seed=1)
+    stats = {
+        (r["planner"], int(r["n"]), r["metric"]): r
+        for r in csv.DictReader((tmp_path / "out" / "waypoint_stats.csv").open())
+    }
+    for (planner, n), rows in truth.items():
+        arr = np.array(rows)
+        for metric, col in (("err", 0), ("R_relaxed", 1), ("R_exact", 2)):
+            r = stats[(planner, n, metric)]
+            assert int(r["count"]) == 7
+            assert float(r["median"]) == pytest.approx(np.median(arr[:, col]))
+            assert float(r["mean"]) == pytest.approx(np.mean(arr[:, col]))
+            assert float(r["q25"]) == pytest.approx(np.percentile(arr[:, col], 25))
+            assert float(r["q75"]) == pytest.approx(np.percentile(arr[:, col], 75))
+            assert float(r["ci_low"]) <= float(r["median"]) <= float(r["ci_high"])
+        assert float(stats[(planner, n, "err_ml")]["median"]) == pytest.approx(np.median(arr[:, 0] / 2))
+    cov = {(r["planner"], int(r["n"])): r for r in csv.DictReader((tmp_path / "out" / "coverage.csv").open())}
+    for (planner, n), rows in truth.items():
+        r = cov[(planner, n)]
+        assert float(r["coverage"]) == pytest.approx(np.mean([x[3] for x in rows]))
+        assert float(r["expected"]) == pytest.approx(0.99 ** (n + 3))
+    acc = {(r["planner"], r["metric"]): r for r in csv.DictReader((tmp_path / "out" / "accuracy.csv").open())}
+    for planner in ("alpha", "beta"):
+        firsts = []
+        for i in range(7):
+            hits = [n for n in (1, 2) if truth[(planner, n)][i][0] <= 2.0]
+            firsts.append(hits[0] if hits else math.inf)
+        r = acc[(planner, "err")]
+        assert float(r["fraction_reached"]) == pytest.approx(np.mean(np.isfinite(firsts)))
+        expected = np.median(firsts) if np.mean(np.isfinite(firsts)) >= 0.5 else math.inf
+        assert float(r["median_waypoints"]) == expected
+    episodes = list(csv.reader((tmp_path / "out" / "episodes.csv").open()))
+    assert episodes[0] == [
+        "planner",
+        "seed",
+        "target_x",
+        "target_y",
+        "final_err",
+        "final_R_relaxed",
+        "final_R_exact",
+        "covered",
+    ]
+    body = episodes[1:]
+    assert len(body) == 14
+    keys = [(r[0], float(r[2]), float(r[3]), int(r[1])) for r in body]
+    assert keys == sorted(keys)
+    for name in ("report.md", "fig_errors.png", "fig_final_boxplots.png", "fig_coverage.png"):
+        assert (tmp_path / "out" / name).stat().st_size > 500
+
+
+def test_report_cli_errors(tmp_path, capsys):
+    assert main(["report", str(tmp_path / "missing.db"), "--out", str(tmp_path / "o")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    with Store(tmp_path / "empty.db"):
+        pass
+    assert main(["report", str(tmp_path / "empty.db"), "--out", str(tmp_path / "o")]) == 2
+    assert "holds no finished episodes" in capsys.readouterr().err

@@ -1,0 +1,233 @@
+"""Sweeps: episodes and keys, determinism across workers, resume, SIGKILL, Ctrl-C, and dask."""
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from uavloc.errors import ConfigError
+from uavloc.experiments.config import RunConfig, parse_config
+from uavloc.experiments.store import Store
+from uavloc.experiments.sweep import SweepSpec, episodes, load_sweep, run_episode, run_sweep
+from uavloc.interfaces.cli import main
+
+TINY = """
+[sweep]
+planners = ["orbit", "lawnmower", "baseline2"]
+targets = 2
+seeds = 2
+seed = 5
+
+[scenario]
+num_waypoints = 3
+
+[mission]
+estimator = "exact"
+"""
+
+
+def _tiny():
+    import tomllib
+
+    return load_sweep(tomllib.loads(TINY), "tiny", {})
+
+
+def _content(path):
+    """Everything a sweep stores that does not depend on timing or insertion order."""
+    conn = sqlite3.connect(path)
+    eps = conn.execute(
+        "SELECT e.id, e.scenario, e.planner, e.config, e.root_seed, e.seed, e.target_x, e.target_y,"
+        " e.final_err, e.final_R_relaxed, e.final_R_exact, e.covered, e.fallbacks FROM episodes e"
+    ).fetchall()
+    by_id = {row[0]: row[1:] for row in eps}
+    wps = conn.execute(
+        "SELECT episode, n, x, y, inner, outer, R_relaxed, R_exact, est_x, est_y, err, err_relaxed,"
+        " err_exact, err_ml, covered, empty, status, iterations FROM waypoints"
+    ).fetchall()
+    conn.close()
+    return sorted(by_id.values()), sorted((by_id[w[0]], *w[1:]) for w in wps)
+
+
+def test_episode_enumeration_keys_and_targets():
+    config, spec = _tiny()
+    eps = episodes(config, spec)
+    assert len(eps) == 2 * 3 * 2
+    assert len({e.key for e in eps}) == len(eps)
+    targets = {e.scenario.target_m for e in eps}
+    assert len(targets) == 2 and all(0 <= x <= 1000 and 0 <= y <= 1000 for x, y in targets)
+    assert {e.scenario.target_m for e in episodes(config, spec)} == targets  # seeded
+    other = episodes(config, SweepSpec(planners=spec.planners, targets=2, seeds=2, seed=6))
+    assert {e.scenario.target_m for e in other} != targets
+    # planners of one scenario and seed share the measurement stream (paired comparison)
+    a, b = (
+        e
+        for e in eps
+        if e.seed == 0 and e.scenario == eps[0].scenario and e.planner in ("orbit", "lawnmower")
+    )
+    assert a.seed_sequence().entropy == b.seed_sequence().entropy and a.key != b.key
+    grid = SweepSpec(
+        planners=("orbit",),
+        targets=((100.0, 200.0), (300.0, 400.0)),
+        seeds=1,
+        grid={"confidence": (0.9, 0.99), "samples_per_waypoint": (21,)},
+    )
+    assert len(episodes(RunConfig(), grid)) == 2 * 2
+
+
+@pytest.mark.parametrize(
+    ("table", "fragment"),
+    [
+        ({"sweep": {"planners": ["nope"]}}, "unknown planner 'nope'"),
+        ({"sweep": {"bogus": 1}}, "[sweep] unknown key 'bogus'"),
+        ({"sweep": {"grid": {"colour": [1]}}}, "'colour' is not a scenario field"),
+        ({"sweep": {"targets": 0}}, "targets = 0 must be >= 1"),
+        ({"sweep": {"targets": [[5000.0, 1.0]]}}, "is outside the area"),
+        ({"sweep": {"grid": {"confidence": [2.0]}}}, "confidence (alpha) = 2.0 is outside"),
+    ],
+)
+def test_bad_sweep_configs(table, fragment):
+    with pytest.raises(ConfigError) as info:
+        config, spec = load_sweep(table, "cfg", {})
+        episodes(config, spec)
+    assert fragment in str(info.value) and "\n" not in str(info.value)
+
+
+def test_results_do_not_depend_on_worker_count_and_resume_skips(tmp_path):
+    config, spec = _tiny()
+    with Store(tmp_path / "one.db") as store:
+        first = run_sweep(store, config, spec, workers=1)
+    assert first.written == 12 and first.skipped == 0
+    with Store(tmp_path / "two.db") as store:
+        half = SweepSpec(planners=spec.planners[:2], targets=spec.targets, seeds=spec.seeds, seed=spec.seed)
+        run_sweep(store, config, half, workers=2)
+        resumed = run_sweep(store, config, spec, workers=2)
+    assert resumed.skipped == 8 and resumed.written == 4
+    assert _content(tmp_path / "one.db") == _content(tmp_path / "two.db")
+
+
+def test_writing_an_episode_twice_adds_nothing(tmp_path):
+    config, spec = _tiny()
+    result = run_episode(episodes(config, spec)[0])
+    with Store(tmp_path / "s.db") as store:
+        assert store.write(result, "test") is True
+        assert store.write(result, "test") is False
+        assert store.query("SELECT COUNT(*) FROM episodes")[0][0] == 1
+        assert store.query("SELECT COUNT(*) FROM waypoints")[0][0] == len(result.waypoints) == 3 + 3
+
+
+def test_ctrl_c_keeps_finished_episodes(tmp_path):
+    config, spec = _tiny()
+
+    def interrupt_after_two(done, total):
+        if done == 2:
+            raise KeyboardInterrupt
+
+    with Store(tmp_path / "c.db") as store:
+        report = run_sweep(store, config, spec, workers=1, progress=interrupt_after_two)
+        assert report.interrupted and report.written == 2
+        assert store.query("SELECT COUNT(*) FROM episodes")[0][0] == 2
+        again = run_sweep(store, config, spec, workers=1)
+        assert again.skipped == 2 and again.written == 10
+
+
+@pytest.mark.slow
+def test_sigkill_loses_only_episodes_in_flight(tmp_path):
+    cfg = tmp_path / "sweep.toml"
+    cfg.write_text(TINY.replace("targets = 2", "targets = 4"))
+    db = tmp_path / "killed.db"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "uavloc", "sweep", str(cfg), "--db", str(db), "--workers", "2"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    deadline = time.time() + 120
+    count = 0
+    while time.time() < deadline and count < 3:
+        time.sleep(0.3)
+        if db.exists():
+            try:
+                count = sqlite3.connect(db).execute("SELECT COUNT(*) FROM episodes").fetchone()[0]
+            except sqlite3.OperationalError:
+                count = 0
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert 3 <= count < 24, "the sweep should have been killed mid-way"
+    conn = sqlite3.connect(db)
+    # no partial episode: every stored episode has all its waypoints
+    per = conn.execute(
+        "SELECT e.id, COUNT(w.n) FROM episodes e LEFT JOIN waypoints w ON w.episode = e.id GROUP BY e.id"
+    ).fetchall()
+    assert per and all(n == 6 for _, n in per)
+    kept = len(per)
+    conn.close()
+    assert main(["sweep", str(cfg), "--db", str(db), "--workers", "2"]) == 0
+    assert main(["sweep", str(cfg), "--db", str(tmp_path / "clean.db"), "--workers", "1"]) == 0
+    assert _content(db) == _content(tmp_path / "clean.db")
+    assert sqlite3.connect(db).execute("SELECT COUNT(*) FROM episodes").fetchone()[0] == 24 >= kept
+
+
+@pytest.mark.slow
+def test_dask_cluster_on_loopback_gives_the_local_numbers(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    config, spec = _tiny()
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        with Store(tmp_path / "dask.db") as store:
+            report = run_sweep(store, config, spec, scheduler=cluster.scheduler_address)
+    assert report.written == 12
+    with Store(tmp_path / "local.db") as store:
+        run_sweep(store, config, spec, workers=1)
+    assert _content(tmp_path / "dask.db") == _content(tmp_path / "local.db")
+
+
+def test_cli_sweep_flags_and_errors(tmp_path, capsys):
+    db = tmp_path / "cli.db"
+    args = [
+        "sweep",
+        "--db",
+        str(db),
+        "--planners",
+        "orbit",
+        "--targets",
+        "1",
+        "--seeds",
+        "1",
+        "--workers",
+        "1",
+    ]
+    # the paper's N = 15; one cheap planner
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "1 episode(s) flown" in out
+    assert main(args) == 0 and "all 1 episode(s) of the sweep are already in" in capsys.readouterr().out
+    for bad, fragment in (
+        (["--planners", "nope"], "unknown planner 'nope'"),
+        (["--seeds", "0"], "seeds = 0 must be >= 1"),
+        (["--scheduler", "tcp://127.0.0.1:1"], "cannot reach the dask scheduler"),
+    ):
+        code = main(["sweep", "--db", str(tmp_path / "x.db"), *bad])
+        err = capsys.readouterr().err
+        assert code == 2 and err.count("\n") == 1 and fragment in err, err
+    code = main(["sweep", "--db", str(tmp_path / "missing" / "x.db")])
+    assert code == 2 and "does not exist" in capsys.readouterr().err
+    not_db = tmp_path / "text.db"
+    not_db.write_text("this is not sqlite" * 100)
+    code = main(["sweep", "--db", str(not_db), "--planners", "orbit", "--targets", "1", "--seeds", "1"])
+    assert code == 2 and "not a uavloc study database" in capsys.readouterr().err
+    assert not_db.read_text().startswith("this is not sqlite")  # nothing lost
+
+
+def test_config_tables_are_validated():
+    with pytest.raises(ConfigError, match=r"\[planners.orbit\]"):
+        parse_config({"planners": {"orbit": {"radius_m": -1}}})
+    assert np.isclose(
+        parse_config({"planners": {"orbit": {"radius_m": 50.0}}}).planner("orbit").settings.radius_m, 50.0
+    )
