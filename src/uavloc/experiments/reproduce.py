@@ -24,9 +24,7 @@ import json
 import math
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +32,7 @@ import numpy as np
 
 from uavloc.experiments.claims import claims_markdown
 from uavloc.experiments.config import RunConfig
+from uavloc.experiments.parallel import imap_unordered
 from uavloc.mission import MissionResult, WaypointRecord, fly
 
 SCHEMES: tuple[str, ...] = ("baseline1", "alg1", "alg2", "baseline2")
@@ -113,9 +112,6 @@ class _Task:
 
 def _fly_task(task: _Task) -> list[tuple[Any, ...]]:
     """Worker: fly one scheme on one seed; return its per-waypoint values."""
-    from uavloc.runtime import single_threaded_blas
-
-    single_threaded_blas()
     res = fly(
         task.config.scenario,
         task.config.planner(task.scheme),
@@ -140,19 +136,13 @@ def run_seeds(
 
     Returns one row per scheme, seed and waypoint, sorted in that order.
     """
-    tasks = [_Task(config, s, seed) for s in schemes for seed in seeds]
     rows: list[tuple[Any, ...]] = []
-    if workers <= 1:
-        for task in tasks:
-            rows += _fly_task(task)
-            if on_done:
-                on_done()
-    else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-            for part in pool.map(_fly_task, tasks):
-                rows += part
-                if on_done:
-                    on_done()
+    for part in imap_unordered(
+        _fly_task, [_Task(config, s, seed) for s in schemes for seed in seeds], workers
+    ):
+        rows += part
+        if on_done:
+            on_done()
     order = {s: i for i, s in enumerate(schemes)}
     return sorted(rows, key=lambda r: (order[r[0]], r[1], r[2]))
 

@@ -37,6 +37,7 @@ import numpy as np
 
 from uavloc.errors import ConfigError, ScenarioError
 from uavloc.experiments.config import RunConfig, parse_config
+from uavloc.experiments.parallel import imap_unordered
 from uavloc.experiments.store import EpisodeKey, EpisodeResult, Store
 from uavloc.mission import MissionSettings, fly
 from uavloc.planners import PLANNERS, make_planner
@@ -254,22 +255,8 @@ def run_episode(episode: Episode) -> EpisodeResult:
 
 # --------------------------------------------------------------------------- executors
 def _local(tasks: Sequence[Episode], workers: int) -> Iterator[EpisodeResult | EpisodeFailure]:
-    """Run tasks in this process (1 worker) or a pool of spawned processes, yielding as they finish."""
-    if workers <= 1:
-        for task in tasks:
-            yield run_episode_safely(task)
-        return
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    from multiprocessing import get_context
-
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
-    try:
-        futures = [pool.submit(run_episode_safely, t) for t in tasks]
-        for fut in as_completed(futures):
-            yield fut.result()
-    finally:
-        # On Ctrl-C (or any error) drop what has not started; what finished is already stored.
-        pool.shutdown(wait=False, cancel_futures=True)
+    """Run tasks here (1 worker) or on spawned worker processes, yielding as they finish."""
+    return imap_unordered(run_episode_safely, tasks, workers)
 
 
 def connect(address: str) -> Any:
