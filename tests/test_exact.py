@@ -201,3 +201,39 @@ def test_adding_an_annulus_never_enlarges_the_exact_radius(region, x, y, outer, 
     if b is not None:
         assert a is not None
         assert b.radius_m <= a.radius_m * (1 + 1e-9) + 1e-9
+
+
+def test_zero_width_annuli_give_isolated_points():
+    """I = O (a range request whose samples are all equal): S_n is a set of intersection points."""
+    two = ConfidenceRegion.from_annuli([[0, 0], [100, 0]], [60, 60], [60, 60])  # S = {(50, +-33.17)}
+    c = chebyshev_circle(two)
+    half = math.sqrt(60**2 - 50**2)
+    assert c.radius_m == pytest.approx(half, rel=1e-9) and c.center_m == pytest.approx((50.0, 0.0), abs=1e-9)
+    r = [math.hypot(50, 30), math.hypot(50, 30), math.hypot(50, 70)]
+    one = ConfidenceRegion.from_annuli([[0, 0], [100, 0], [0, 100]], r, r)  # S = {(50, 30)}
+    assert one.contains([50, 30]) and not one.is_empty
+    c = chebyshev_circle(one)
+    assert c.radius_m < 1e-6 and c.center_m == pytest.approx((50.0, 30.0), abs=1e-6)
+    rng = np.random.default_rng(3)
+    for _ in range(200):  # random zero-width pairs through a known point: S = {p, its mirror}
+        p = rng.uniform(-100, 100, 2)
+        centers = rng.uniform(-300, 300, (2, 2))
+        radii = np.hypot(*(centers - p).T)
+        reg = ConfidenceRegion(centers, radii, radii)
+        assert not reg.is_empty and reg.contains(p)
+        axis = (centers[1] - centers[0]) / np.hypot(*(centers[1] - centers[0]))
+        foot = centers[0] + ((p - centers[0]) @ axis) * axis
+        mirror = 2 * foot - p
+        q, far = farthest_point(reg, p)
+        assert far == pytest.approx(np.hypot(*(mirror - p)), abs=1e-6) and q == pytest.approx(
+            mirror, abs=1e-6
+        )
+        assert chebyshev_circle(reg).radius_m == pytest.approx(far / 2, abs=1e-6)
+
+
+def test_unbounded_region_projection_and_farthest_point():
+    ring = ConfidenceRegion.from_annuli([[0.0, 0.0], [5.0, 0.0]], [10.0, 3.0], [np.inf, np.inf])
+    q, dist = project(ring, [1.0, 0.0])
+    assert q == pytest.approx([10.0, 0.0]) and dist == pytest.approx(9.0)
+    assert project(ring, [20.0, 0.0])[1] == 0.0
+    assert farthest_point(ring, [0.0, 0.0])[1] == math.inf and not ring.is_empty

@@ -35,7 +35,7 @@ def test_registry_and_settings_errors():
     assert set(PLANNERS) >= {"baseline1", "alg1", "alg2", "baseline2"}
     with pytest.raises(ConfigError, match="unknown planner 'newton'"):
         make_planner("newton")
-    with pytest.raises(ConfigError, match="unknown setting 'c3' for planner 'alg1'"):
+    with pytest.raises(ConfigError, match="planner 'alg1': unknown setting 'c3'"):
         make_planner("alg1", c3=1.0)
     with pytest.raises(ConfigError, match="formulation"):
         make_planner("alg1", formulation="magic")

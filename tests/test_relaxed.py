@@ -137,3 +137,15 @@ def test_fast_path_invariant_under_rigid_motion_and_bounds_exact(region, angle, 
         exact = chebyshev_circle(region)
         if exact is not None:
             assert a.radius_m >= exact.radius_m * (1 - 1e-9) - 1e-9
+
+
+def test_radii_spanning_six_orders_of_magnitude():
+    """A far annulus of 1e7 m beside 8 m disks: the binding constraints are resolved at the
+    scale of the smallest disk. True R = sqrt(14): the radical centre (5, 5) of the three disks
+    gives R^2 = 64 - 50."""
+    region = ConfidenceRegion.from_annuli([[0, 0], [10, 0], [0, 10], [5e6, 0]], [0, 0, 0, 0], [8, 8, 8, 1e7])
+    small = ConfidenceRegion.from_annuli([[0, 0], [10, 0], [0, 10]], [0, 0, 0], [8, 8, 8])
+    expected = relaxed_fast(small).radius_m
+    assert expected == pytest.approx(math.sqrt(14.0), rel=1e-12)
+    assert relaxed_fast(region).radius_m == pytest.approx(expected, rel=1e-9)
+    assert relaxed_dual(region).radius_m == pytest.approx(expected, rel=1e-5)

@@ -96,8 +96,8 @@ def test_multi_seed_run_with_config(tmp_path):
     [
         ("[scenario]\nconfidence = 3\n", "[scenario] confidence (alpha) = 3.0 is outside"),
         ("[planners.alg9]\n", "[planners.alg9]: unknown planner"),
-        ("[planners.alg1]\nc3 = 1\n", "unknown setting 'c3' for planner 'alg1'"),
-        ("[mission]\nestimator = 'guess'\n", "[mission] estimator = 'guess'"),
+        ("[planners.alg1]\nc3 = 1\n", "[planners.alg1]: unknown setting 'c3'"),
+        ("[mission]\nestimator = 'guess'\n", "[mission]: estimator = 'guess' must be one of"),
         ("[nonsense]\n", "unknown table [nonsense]"),
         ("not toml = = 1\n", "is not valid TOML"),
     ],
@@ -117,3 +117,45 @@ def test_out_must_be_a_directory(tmp_path, capsys):
     assert main(["reproduce", "--out", str(f)]) == 2
     assert f.read_text() == "keep me"
     assert "is not a directory" in capsys.readouterr().err
+
+
+def test_outputs_are_replaced_all_at_once(tmp_path):
+    cfg = tmp_path / "short.toml"
+    cfg.write_text('[scenario]\nnum_waypoints = 2\n\n[mission]\nestimator = "exact"\n')
+    out = tmp_path / "out"
+    reproduce(load_config(cfg), out, seed=1, seeds=2, workers=1)
+    assert (out / "seeds.csv").exists() and (out / "claims.md").exists()
+    (out / "notes.txt").write_text("mine")
+    reproduce(load_config(cfg), out, seed=4, seeds=1, workers=1)
+    assert not (out / "seeds.csv").exists() and not (out / "claims.md").exists()  # no stale files
+    assert (out / "notes.txt").read_text() == "mine"  # files that are not ours are kept
+    summary = (out / "summary.json").read_text()
+
+    def boom(_k):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        reproduce(load_config(cfg), out, seed=9, seeds=1, workers=1, progress=boom)
+    assert (out / "summary.json").read_text() == summary  # an interrupted run changes nothing
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out.")]  # scratch removed
+
+
+def test_bad_seeds_and_out(tmp_path, capsys):
+    for args, fragment in (
+        (["--seed", "-1"], "--seed must be in [0, 2^63)"),
+        (["--out", ""], "--out must name a directory"),
+        (["--seeds", "0"], "--seeds must be >= 1"),
+    ):
+        assert main(["reproduce", *args]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and fragment in err, err
+
+
+def test_scenario_out_refuses_to_overwrite(tmp_path, capsys):
+    out = tmp_path / "s.toml"
+    out.write_text("precious")
+    assert main(["scenario", "--out", str(out)]) == 2
+    assert "add --force" in capsys.readouterr().err and out.read_text() == "precious"
+    assert main(["scenario", "--out", str(out), "--force"]) == 0
+    assert main(["scenario", "--out", str(tmp_path)]) == 2
+    assert "is a directory" in capsys.readouterr().err

@@ -231,3 +231,64 @@ def test_config_tables_are_validated():
     assert np.isclose(
         parse_config({"planners": {"orbit": {"radius_m": 50.0}}}).planner("orbit").settings.radius_m, 50.0
     )
+
+
+def test_foreign_and_old_databases_are_never_modified(tmp_path, capsys):
+    other = tmp_path / "other.db"
+    conn = sqlite3.connect(other)
+    conn.execute("CREATE TABLE episodes (x INTEGER)")
+    conn.execute("INSERT INTO episodes VALUES (1)")
+    conn.commit()
+    conn.close()
+    before = other.read_bytes()
+    assert main(["sweep", "--db", str(other), "--planners", "orbit", "--targets", "1", "--seeds", "1"]) == 2
+    assert main(["report", str(other), "--out", str(tmp_path / "r")]) == 2
+    assert "another program" in capsys.readouterr().err
+    assert other.read_bytes() == before and not (tmp_path / "other.db-wal").exists()
+    empty = tmp_path / "empty.db"
+    empty.write_bytes(b"")
+    assert main(["report", str(empty), "--out", str(tmp_path / "r")]) == 2
+    assert empty.read_bytes() == b"" and not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (["--seed", "-1"], "seed = -1 must be in [0, 2^63)"),
+        (["--planners", " , "], "--planners needs at least one planner name"),
+        (["--targets", "0"], "targets = 0 must be >= 1"),
+    ],
+)
+def test_bad_flags_leave_no_database_behind(tmp_path, capsys, args, fragment):
+    db = tmp_path / "never.db"
+    assert main(["sweep", "--db", str(db), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and fragment in err, err
+    assert not db.exists()
+
+
+@pytest.mark.parametrize(
+    ("toml", "fragment"),
+    [
+        ("[sweep]\nplanners = 5\n", "planners must be a list of planner names"),
+        ("[sweep]\ntargets = true\n", "targets must be a count or a non-empty list"),
+        ("[sweep]\ntargets = []\n", "targets must be a count or a non-empty list"),
+        ("mission = 5\n", "[mission] must be a table"),
+        ("[mission]\nprojection_samples = 2.5\n", "projection_samples = 2.5 must be an integer"),
+        ("[mission]\nscore_ml = 'no'\n", "score_ml = 'no' must be true or false"),
+        ("[planners.alg1]\nmax_iter = 2.5\n", "[planners.alg1]: max_iter = 2.5 must be an integer"),
+        ("[scenario]\ntarget_m = '95'\n", "target_m (p_s) must be a pair of numbers"),
+    ],
+)
+def test_config_values_of_the_wrong_type(tmp_path, capsys, toml, fragment):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(toml)
+    # Flags keep the sweep tiny should the check ever fail to stop it (but not the flag under test).
+    args = ["sweep", str(cfg), "--db", str(tmp_path / "x.db"), "--seeds", "1"]
+    if "planners" not in toml:
+        args += ["--planners", "orbit"]
+    if "targets" not in toml:
+        args += ["--targets", "1"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and fragment in err, err

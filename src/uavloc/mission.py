@@ -137,8 +137,12 @@ def summarize(
 ) -> RegionSummary:
     """Analyse a region: relaxed and exact circles and the position estimate ``p_proj``.
 
-    If the region is empty the estimate falls back to the relaxed centre (if the relaxed problem
-    is feasible) or to ``fallback_m`` (the previous estimate), and says so.
+    The estimate always lies in the region when the region has points. When Gaussian sampling
+    finds no feasible sample (the SDP solution is often rank one at a point just outside a thin
+    region), the exact projection of the relaxed centre is used and the status says so. If the
+    region is empty the estimate falls back to the relaxed centre (if the relaxed problem is
+    feasible) or to ``fallback_m`` (the previous estimate). If it is unbounded (confidence 1), it
+    keeps ``fallback_m``.
     """
     relaxed = relaxed_circle(region, settings.relaxed_method)
     exact = region.chebyshev
@@ -151,16 +155,25 @@ def summarize(
         return RegionSummary(
             region, relaxed, None, fallback.copy(), "fallback: empty region, previous estimate"
         )
+    if not math.isfinite(exact.radius_m):
+        return RegionSummary(
+            region, relaxed, exact, fallback.copy(), "fallback: unbounded region, previous estimate"
+        )
     center = np.asarray(relaxed.center_m) if relaxed.ok else np.asarray(exact.center_m)
-    if settings.estimator == "exact":
-        point = project(region, center)
-        assert point is not None
-        return RegionSummary(region, relaxed, exact, point[0], "projection")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # an inaccurate SDP only changes the sampled candidates
-        sampled = project_by_sampling(region, center, rng, settings.projection_samples)
-    status = "sampling" if sampled.in_region else "sampling: no sample in the region"
-    return RegionSummary(region, relaxed, exact, sampled.point_m, status)
+    if settings.estimator == "sampling":
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # an inaccurate SDP only changes the sampled candidates
+            sampled = project_by_sampling(region, center, rng, settings.projection_samples)
+        if sampled.in_region:
+            return RegionSummary(region, relaxed, exact, sampled.point_m, "sampling")
+    point = project(region, center)
+    assert point is not None
+    status = (
+        "projection"
+        if settings.estimator == "exact"
+        else "sampling: no sample in the region, exact projection"
+    )
+    return RegionSummary(region, relaxed, exact, point[0], status)
 
 
 class _Sensor:

@@ -42,12 +42,13 @@ def _region_panel(
     region = summary.region
     rel, ex = summary.relaxed, summary.exact
     # Window: the relaxed circle (or the exact one), with a margin.
-    if rel.ok:
+    bounded = ex is not None and np.isfinite(ex.radius_m)
+    if rel.ok and np.isfinite(rel.radius_m):
         c, r = np.asarray(rel.center_m), rel.radius_m
-    elif ex is not None:
+    elif bounded:
         c, r = np.asarray(ex.center_m), ex.radius_m
-    else:
-        c, r = target, 50.0
+    else:  # empty or unbounded (confidence 1): show the waypoints and the target
+        c, r = target, max(float(np.max(np.hypot(*(waypoints - target).T))), 50.0)
     half = 1.25 * max(r, 1e-3)
     lo, hi = c - half, c + half
     xs = np.linspace(lo[0], hi[0], 500)
@@ -80,7 +81,7 @@ def _region_panel(
                 label=f"relaxed circle, R = {rel.radius_m:.3g} m",
             )
         )
-    if ex is not None:
+    if bounded:
         ax.add_patch(
             CirclePatch(
                 ex.center_m,

@@ -73,15 +73,26 @@ _SYMBOL_TO_FIELD = {
 }
 
 
+def _iter_or_empty(value: Any) -> tuple[Any, ...]:
+    try:
+        return tuple(value)
+    except TypeError:
+        return ()
+
+
 def _label(name: str) -> str:
     symbol = PAPER_SYMBOLS.get(name)
     return f"{name} ({symbol})" if symbol and not symbol.startswith("the ") else name
 
 
 def _as_point(name: str, value: Any) -> Point:
+    if isinstance(value, (str, bytes)) or any(
+        isinstance(v, (bool, str, bytes)) for v in _iter_or_empty(value)
+    ):
+        raise ScenarioError(f"{_label(name)} must be a pair of numbers [x, y] in metres, got {value!r}")
     try:
         x, y = (float(v) for v in value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ScenarioError(
             f"{_label(name)} must be a pair of numbers [x, y] in metres, got {value!r}"
         ) from None
@@ -280,6 +291,12 @@ class Scenario:
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError(f"scenario file {str(path)!r} is not valid TOML: {exc}") from None
         if "scenario" in data and isinstance(data["scenario"], dict):
+            # A run configuration: the scenario is its [scenario] table; other tables are not ours.
+            stray = sorted(set(data) - {"scenario", "mission", "planners", "sweep"})
+            if stray:
+                raise ScenarioError(
+                    f"{path}: {stray[0]!r} is outside the [scenario] table and not a known table"
+                )
             data = data["scenario"]
         try:
             return cls.from_dict(data)

@@ -26,6 +26,7 @@ from uavloc.errors import ConfigError, ScenarioError
 from uavloc.mission import MissionSettings
 from uavloc.planners import PLANNERS, Planner, make_planner
 from uavloc.scenario import Scenario
+from uavloc.settings import check_fields
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,7 @@ def _settings_of(name: str, table: dict[str, Any]) -> dict[str, Any]:
     try:
         make_planner(name, **table)
     except (ConfigError, TypeError, ValueError) as exc:
-        raise ConfigError(f"[planners.{name}]: {exc}") from None
+        raise ConfigError(f"[planners.{name}]: {str(exc).removeprefix(f'planner {name!r}: ')}") from None
     return dict(table)
 
 
@@ -66,6 +67,9 @@ def parse_config(data: dict[str, Any], source: str = "config") -> RunConfig:
     """Build a :class:`RunConfig` from decoded TOML, with errors naming the table and key."""
     known = {"scenario", "mission", "planners", "sweep"}
     unknown = sorted(set(data) - known)
+    for name in known & set(data):
+        if not isinstance(data[name], dict):
+            raise ConfigError(f"{source}: [{name}] must be a table, got {data[name]!r}")
     if unknown:
         raise ConfigError(
             f"{source}: unknown table [{unknown[0]}]; expected some of {', '.join(sorted(known))}"
@@ -74,21 +78,19 @@ def parse_config(data: dict[str, Any], source: str = "config") -> RunConfig:
         scenario = Scenario.from_dict(data.get("scenario", {}))
     except ScenarioError as exc:
         raise ConfigError(f"{source}: [scenario] {exc}") from None
-    mission_table = data.get("mission", {})
-    fields = {f.name for f in dataclasses.fields(MissionSettings)}
-    bad = sorted(set(mission_table) - fields)
-    if bad:
-        raise ConfigError(
-            f"{source}: [mission] unknown key {bad[0]!r}; valid keys: {', '.join(sorted(fields))}"
-        )
     try:
-        mission = MissionSettings(**mission_table)
+        check_fields(MissionSettings, data.get("mission", {}), "[mission]")
+        mission = MissionSettings(**data.get("mission", {}))
     except ConfigError as exc:
-        raise ConfigError(f"{source}: [mission] {exc}") from None
+        msg = str(exc)
+        raise ConfigError(f"{source}: {msg if msg.startswith('[mission]') else '[mission] ' + msg}") from None
     planners = data.get("planners", {})
     if not isinstance(planners, dict):
         raise ConfigError(f"{source}: [planners] must be a table of per-planner tables")
-    settings = {name: _settings_of(name, table) for name, table in planners.items()}
+    try:
+        settings = {name: _settings_of(name, table) for name, table in planners.items()}
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
     return RunConfig(scenario, mission, settings)
 
 

@@ -114,19 +114,40 @@ def _family_labels(families: Sequence[str]) -> dict[str, str]:
     return {f: ", ".join(f"{k}={decoded[f][k]}" for k in keys) for f in families}
 
 
-def build_report(db: Path, out: Path, accuracy_m: float = 1.0, seed: int = 0) -> dict[str, Any]:
-    """Compute every statistic of the study in ``db`` and write the report into ``out``."""
-    from uavloc.plots import report_figures
+OUTPUTS = (
+    "report.md",
+    "episodes.csv",
+    "waypoint_stats.csv",
+    "coverage.csv",
+    "accuracy.csv",
+    "fig_errors.png",
+    "fig_final_boxplots.png",
+    "fig_coverage.png",
+)
 
-    rng = np.random.default_rng(seed)
-    out.mkdir(parents=True, exist_ok=True)
-    with Store(db) as store:
+
+def build_report(db: Path, out: Path, accuracy_m: float = 1.0, seed: int = 0) -> dict[str, Any]:
+    """Compute every statistic of the study in ``db`` and write the report into ``out`` (all at once)."""
+    from uavloc.experiments.outdir import output_dir
+
+    with Store(db, readonly=True) as store:
         eps = store.episodes()
         wrows = store.waypoint_rows(("n", *METRICS, "covered", "solve_ms"))
     if not eps:
         from uavloc.errors import InputError
 
         raise InputError(f"{db} holds no finished episodes")
+    with output_dir(out, OUTPUTS) as work:
+        info = _write_report(db, work, eps, wrows, accuracy_m, seed)
+    return info
+
+
+def _write_report(
+    db: Path, out: Path, eps: list[dict[str, Any]], wrows: list[tuple[Any, ...]], accuracy_m: float, seed: int
+) -> dict[str, Any]:
+    from uavloc.plots import report_figures
+
+    rng = np.random.default_rng(seed)
     fam_of = {e["id"]: _family(e["params"]) for e in eps}
     labels = _family_labels(sorted(set(fam_of.values())))
     params_of_family = {fam_of[e["id"]]: e["params"] for e in eps}
@@ -249,9 +270,11 @@ def _markdown(
     db, eps, groups, labels, stat_table, coverage_rows, acc_rows, timing, accuracy_m, figures
 ) -> str:
     name = lambda p, f: f"{p} ({labels[f]})" if labels[f] else p  # noqa: E731
-    counts = defaultdict(int)
+    counts: dict[tuple[str, str], int] = defaultdict(int)
+    fallbacks: dict[tuple[str, str], int] = defaultdict(int)
     for e in eps:
         counts[(e["planner"], _family(e["params"]))] += 1
+        fallbacks[(e["planner"], _family(e["params"]))] += int(e["fallbacks"])
     lines = [
         f"# Study report: `{db}`",
         "",
@@ -261,8 +284,8 @@ def _markdown(
         "## Final waypoint",
         "",
         "| planner | episodes | error of p_proj (m) | 95% CI | exact R (m) | relaxed R (m) | ML error (m) | "
-        "exact-centre error (m) |",
-        "|---|---|---|---|---|---|---|---|",
+        "exact-centre error (m) | fallback waypoints |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for p, f in groups:
         last = max(stat_table[(p, f, "err")])
@@ -271,7 +294,8 @@ def _markdown(
         lines.append(
             f"| {name(p, f)} | {counts[(p, f)]} | {_fmt(e.median)} [{_fmt(e.q25)}, {_fmt(e.q75)}] | "
             f"[{_fmt(e.ci_low)}, {_fmt(e.ci_high)}] | {_fmt(rx.median)} [{_fmt(rx.q25)}, {_fmt(rx.q75)}] | "
-            f"{_fmt(rr.median)} [{_fmt(rr.q25)}, {_fmt(rr.q75)}] | {_fmt(ml.median)} | {_fmt(ec.median)} |"
+            f"{_fmt(rr.median)} [{_fmt(rr.q25)}, {_fmt(rr.q75)}] | {_fmt(ml.median)} | {_fmt(ec.median)} | "
+            f"{fallbacks[(p, f)]} |"
         )
     lines += [
         "",

@@ -32,6 +32,7 @@ import numpy as np
 
 from uavloc.experiments.claims import claims_markdown
 from uavloc.experiments.config import RunConfig
+from uavloc.experiments.outdir import output_dir
 from uavloc.experiments.parallel import imap_unordered
 from uavloc.mission import MissionResult, WaypointRecord, fly
 
@@ -51,6 +52,16 @@ CSV_COLUMNS: tuple[str, ...] = (
     "covered",
     "status",
     "solve_ms",
+)
+OUTPUTS: tuple[str, ...] = (
+    "waypoints.csv",
+    "summary.json",
+    "fig2_region.png",
+    "fig3_trajectories.png",
+    "fig4_errors.png",
+    "seeds.csv",
+    "fig5_seeds.png",
+    "claims.md",
 )
 SEED_COLUMNS: tuple[str, ...] = (
     "scheme",
@@ -176,13 +187,29 @@ def reproduce(
 ) -> dict[str, Any]:
     """Run the reproduction and write its files into ``out_dir``; return the summary written.
 
+    The files appear all at once when the run succeeds (see :mod:`uavloc.experiments.outdir`):
+    an interrupted or failed run leaves ``out_dir`` as it was.
+
     ``progress(k)`` is called as work completes: once per waypoint flown for the single seed, then
     once per extra (scheme, seed) mission.
     """
+    with output_dir(out_dir, OUTPUTS) as work:
+        return _write_reproduction(config, work, seed, seeds, workers, schemes, progress)
+
+
+def _write_reproduction(
+    config: RunConfig,
+    out_dir: Path,
+    seed: int,
+    seeds: int,
+    workers: int,
+    schemes: Sequence[str],
+    progress: Callable[[int], None] | None,
+) -> dict[str, Any]:
+    """The body of :func:`reproduce`, writing into a directory of its own."""
     from uavloc import __version__
     from uavloc.plots import errors_figure, region_figure, seeds_figure, trajectories_figure
 
-    out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     results = []
     for scheme in schemes:

@@ -115,26 +115,58 @@ class EpisodeResult:
     wall_s: float
 
 
+def _check_application_id(path: Path) -> None:
+    """Raise unless ``path`` is a SQLite file marked as a uavloc study (reads the header only)."""
+    with path.open("rb") as fh:
+        header = fh.read(100)
+    if len(header) < 100 or not header.startswith(b"SQLite format 3\x00"):
+        raise ConfigError(
+            f"{str(path)!r} is not a uavloc study database (not an SQLite file); it was left unchanged"
+        )
+    if int.from_bytes(header[68:72], "big") != APPLICATION_ID:
+        raise ConfigError(f"{str(path)!r} is an SQLite database of another program; it was left unchanged")
+
+
 def _null(x: Any) -> Any:
     """SQLite stores NaN as NULL; keep them apart from real numbers explicitly."""
     return None if isinstance(x, float) and x != x else x
 
 
-class Store:
-    """A study's SQLite file. Use as a context manager, or call :meth:`close`."""
+#: SQLite ``application_id`` of a uavloc study ("UAVL"): a file without it is never touched.
+APPLICATION_ID = 0x5541564C
 
-    def __init__(self, path: str | Path) -> None:
+
+class Store:
+    """A study's SQLite file. Use as a context manager, or call :meth:`close`.
+
+    A new (or empty) file becomes a study database; an existing file is opened only if its
+    ``application_id`` says it is one, so another program's database is never modified.
+    ``readonly=True`` (the report) never creates or changes anything.
+    """
+
+    def __init__(self, path: str | Path, readonly: bool = False) -> None:
         self.path = Path(path)
-        if self.path.exists() and self.path.is_dir():
-            raise ConfigError(f"--db {str(self.path)!r} is a directory, not a database file")
+        if self.path.is_dir():
+            raise ConfigError(f"{str(self.path)!r} is a directory, not a study database")
+        if readonly and not self.path.is_file():
+            raise ConfigError(f"study database {str(self.path)!r} does not exist")
         if not self.path.parent.exists():
-            raise ConfigError(f"the directory of --db {str(self.path)!r} does not exist")
+            raise ConfigError(f"the directory of the database {str(self.path)!r} does not exist")
+        fresh = not self.path.exists() or self.path.stat().st_size == 0
+        if fresh and readonly:
+            raise ConfigError(f"{str(self.path)!r} is empty, not a study database")
         try:
-            self.conn = sqlite3.connect(self.path, timeout=30.0)
-            self.conn.execute("PRAGMA journal_mode=WAL")
-            self.conn.execute("PRAGMA synchronous=NORMAL")
-            self.conn.execute("PRAGMA foreign_keys=ON")
-            self.conn.executescript(SCHEMA)
+            if not fresh:
+                _check_application_id(self.path)
+            uri = f"file:{self.path.resolve()}?mode={'ro' if readonly else 'rwc'}"
+            self.conn = sqlite3.connect(uri, uri=True, timeout=30.0)
+            if not readonly:
+                if fresh:
+                    self.conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+                self.conn.execute("PRAGMA journal_mode=WAL")
+                self.conn.execute("PRAGMA synchronous=NORMAL")
+                self.conn.execute("PRAGMA foreign_keys=ON")
+                self.conn.executescript(SCHEMA)
         except sqlite3.DatabaseError as exc:
             raise ConfigError(f"{str(self.path)!r} is not a uavloc study database: {exc}") from None
 

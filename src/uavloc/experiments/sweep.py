@@ -79,6 +79,8 @@ class SweepSpec:
             raise ConfigError(f"targets = {self.targets} must be >= 1 (or a list of [x, y] points)")
         if self.seeds < 1:
             raise ConfigError(f"seeds = {self.seeds} must be >= 1")
+        if not 0 <= self.seed < 2**63:
+            raise ConfigError(f"seed = {self.seed} must be in [0, 2^63)")
         fields = {f.name for f in dataclasses.fields(Scenario)} - {"target_m"}
         for axis, values in self.grid.items():
             if axis not in fields:
@@ -127,16 +129,28 @@ def parse_spec(table: dict[str, Any]) -> SweepSpec:
         raise ConfigError(f"[sweep] unknown key {unknown[0]!r}; valid keys: {', '.join(sorted(known))}")
     kwargs: dict[str, Any] = {}
     if "planners" in table:
-        kwargs["planners"] = tuple(table["planners"])
+        names = table["planners"]
+        if not isinstance(names, list) or not all(isinstance(p, str) for p in names):
+            raise ConfigError(f"[sweep] planners must be a list of planner names, got {names!r}")
+        kwargs["planners"] = tuple(names)
     if "targets" in table:
         t = table["targets"]
-        if isinstance(t, int):
+        if isinstance(t, int) and not isinstance(t, bool):
             kwargs["targets"] = t
         else:
-            try:
-                kwargs["targets"] = tuple((float(x), float(y)) for x, y in t)
-            except (TypeError, ValueError):
-                raise ConfigError("[sweep] targets must be a count or a list of [x, y] points") from None
+            ok = (
+                isinstance(t, list)
+                and t
+                and all(
+                    isinstance(p, list)
+                    and len(p) == 2
+                    and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in p)
+                    for p in t
+                )
+            )
+            if not ok:
+                raise ConfigError("[sweep] targets must be a count or a non-empty list of [x, y] points")
+            kwargs["targets"] = tuple((float(x), float(y)) for x, y in t)
     for key in ("seeds", "seed"):
         if key in table:
             if not isinstance(table[key], int) or isinstance(table[key], bool):

@@ -45,24 +45,43 @@ def _reject_constant(name: str) -> float:
     raise InputError(f"{name} is not a number JSON allows (NaN and infinities are rejected)")
 
 
+#: Largest coordinate or radius accepted, metres: far beyond any flight, small enough that squared
+#: radii stay exact in float64 arithmetic.
+MAX_ABS_M = 1e9
+
+
 def parse_json(text: str) -> Any:
     """Parse JSON text, rejecting NaN and infinities, with a one-line error."""
     try:
         return json.loads(text, parse_constant=_reject_constant)
     except json.JSONDecodeError as exc:
         raise InputError(f"invalid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+    except RecursionError:
+        raise InputError("invalid JSON: nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer with more digits than Python converts
+        raise InputError(f"invalid JSON: {exc}".splitlines()[0]) from None
+
+
+def _number(value: Any, where: str) -> float:
+    """A finite JSON number within +-MAX_ABS_M, as float, or a one-line error naming ``where``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"{where} must be a number, got {json.dumps(value)[:40]}")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise InputError(f"{where} is too large a number") from None
+    if not math.isfinite(x):
+        raise InputError(f"{where} must be finite")
+    if abs(x) > MAX_ABS_M:
+        raise InputError(f"{where} = {x:.3g} m is beyond the supported +-{MAX_ABS_M:.0e} m")
+    return x
 
 
 def _number_list(obj: dict[str, Any], key: str, count: int | None = None) -> np.ndarray:
     value = obj[key]
     if not isinstance(value, list):
         raise InputError(f'"{key}" must be a list of numbers')
-    for i, v in enumerate(value):
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise InputError(f'"{key}"[{i}] must be a number, got {json.dumps(v)}')
-        if not math.isfinite(v):
-            raise InputError(f'"{key}"[{i}] must be finite')
-    arr = np.asarray(value, dtype=float)
+    arr = np.asarray([_number(v, f'"{key}"[{i}]') for i, v in enumerate(value)], dtype=float)
     if count is not None and len(arr) != count:
         raise InputError(f'"{key}" has {len(arr)} entries but "waypoints" has {count}')
     return arr
@@ -74,15 +93,9 @@ def _waypoints(obj: dict[str, Any]) -> np.ndarray:
         raise InputError('"waypoints" must be a non-empty list of [x, y] pairs')
     rows = []
     for i, p in enumerate(value):
-        if (
-            not isinstance(p, list)
-            or len(p) != 2
-            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in p)
-        ):
-            raise InputError(f'"waypoints"[{i}] must be a pair of numbers [x, y], got {json.dumps(p)}')
-        if not all(math.isfinite(v) for v in p):
-            raise InputError(f'"waypoints"[{i}] must be finite')
-        rows.append(p)
+        if not isinstance(p, list) or len(p) != 2:
+            raise InputError(f'"waypoints"[{i}] must be a pair of numbers [x, y], got {json.dumps(p)[:60]}')
+        rows.append([_number(v, f'"waypoints"[{i}]') for v in p])
     return np.asarray(rows, dtype=float)
 
 

@@ -7,6 +7,7 @@ with status 2; usage errors (unknown flags) do the same.
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -64,7 +65,12 @@ def chebyshev(
             continue
         try:
             result = solve_request(parse_request(parse_json(line), base_dir), method)
-        except UavlocError as exc:
+        except (
+            UavlocError,
+            ValueError,
+            ArithmeticError,
+            RecursionError,
+        ) as exc:  # one bad line, not the batch
             failures.append(f"line {number}: {exc}")
             result = {"error": str(exc)}
         print(json.dumps({"line": number, **result}), flush=True)
@@ -74,7 +80,7 @@ def chebyshev(
 
 @app.command()
 def reproduce(
-    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("results/reproduce"),
+    out: Annotated[str, typer.Option(help="Output directory.")] = "results/reproduce",
     seed: Annotated[int, typer.Option(help="Root seed of the missions (all schemes fly the same seed).")] = 1,
     config: Annotated[
         Path | None, typer.Option(help="TOML with [scenario], [mission], [planners.NAME].")
@@ -95,22 +101,28 @@ def reproduce(
         raise ConfigError(f"--seeds must be >= 1, got {seeds}")
     if workers < 0:
         raise ConfigError(f"--workers must be >= 0, got {workers}")
+    _check_seed("--seed", seed)
+    _check_seed("--seed + --seeds", seed + seeds - 1)
     cfg = load_config(config)
-    _check_writable_dir(out)
+    out_dir = _out_dir(out)
     total = len(SCHEMES) * cfg.scenario.num_annuli + (len(SCHEMES) * seeds if seeds > 1 else 0)
     t0 = time.perf_counter()
     from uavloc.interfaces.progress import progress_bar
 
-    with progress_bar("reproduce", "steps") as bar:
-        task = bar.add_task("run", total=total)
-        summary = run(
-            cfg,
-            out,
-            seed=seed,
-            seeds=seeds,
-            workers=workers or os.cpu_count() or 1,
-            progress=lambda k: bar.advance(task, k),
-        )
+    try:
+        with progress_bar("reproduce", "steps") as bar:
+            task = bar.add_task("run", total=total)
+            summary = run(
+                cfg,
+                out_dir,
+                seed=seed,
+                seeds=seeds,
+                workers=workers or os.cpu_count() or 1,
+                progress=lambda k: bar.advance(task, k),
+            )
+    except KeyboardInterrupt:
+        print(f"interrupted: nothing written; what {out} held is unchanged", file=sys.stderr)
+        raise typer.Exit(130) from None
     print(f"wrote {out}/waypoints.csv, summary.json and figures in {time.perf_counter() - t0:.1f} s")
     for name, fin in summary["schemes"].items():
         print(
@@ -123,9 +135,19 @@ def _fmt(x: float | None) -> str:
     return "   n/a" if x is None else f"{x:8.3f}"
 
 
-def _check_writable_dir(path: Path) -> None:
+def _out_dir(text: str) -> Path:
+    """An output directory from the command line: not empty, not an existing file."""
+    if not text.strip():
+        raise InputError("--out must name a directory")
+    path = Path(text)
     if path.exists() and not path.is_dir():
-        raise InputError(f"--out {str(path)!r} exists and is not a directory")
+        raise InputError(f"--out {text!r} exists and is not a directory")
+    return path
+
+
+def _check_seed(flag: str, seed: int) -> None:
+    if not 0 <= seed < 2**63:
+        raise InputError(f"{flag} must be in [0, 2^63), got {seed}")
 
 
 @app.command()
@@ -151,7 +173,7 @@ def sweep(
 
     from uavloc.errors import ConfigError
     from uavloc.experiments.store import Store
-    from uavloc.experiments.sweep import episodes_per_second, load_sweep, run_sweep
+    from uavloc.experiments.sweep import connect, episodes, episodes_per_second, load_sweep, run_sweep
 
     data: dict = {}
     source = "command line"
@@ -167,6 +189,8 @@ def sweep(
         source = str(config)
     if workers < 0:
         raise ConfigError(f"--workers must be >= 0, got {workers}")
+    if planners is not None and not [p for p in planners.split(",") if p.strip()]:
+        raise ConfigError("--planners needs at least one planner name")
     overrides = {
         "planners": tuple(p.strip() for p in planners.split(",") if p.strip()) if planners else None,
         "targets": targets,
@@ -175,8 +199,11 @@ def sweep(
     }
     cfg, spec = load_sweep(data, source, overrides)
     n_workers = workers or os.cpu_count() or 1
-    if scheduler is not None and not scheduler.strip():
-        raise ConfigError("--scheduler needs an address such as tcp://HOST:PORT")
+    if scheduler is not None:
+        if not scheduler.strip():
+            raise ConfigError("--scheduler needs an address such as tcp://HOST:PORT")
+        connect(scheduler).close()  # fail before creating the database
+    episodes(cfg, spec)  # every scenario of the grid is valid before the database is touched
     from uavloc.interfaces.progress import progress_bar
 
     with Store(db) as store, progress_bar("sweep", "episodes") as bar:
@@ -193,7 +220,7 @@ def sweep(
             f"{report.written} episode(s) flown on {where} in {report.wall_s:.1f} s ({rate:.2f}/s); "
             f"{report.skipped} already in {db}; {report.total} in the sweep"
         )
-    elif not report.interrupted:
+    elif not report.interrupted and not report.failures:
         print(f"nothing to fly: all {report.total} episode(s) of the sweep are already in {db}")
     if report.failures:
         first = report.failures[0]
@@ -214,19 +241,17 @@ def sweep(
 @app.command()
 def report(
     db: Annotated[Path, typer.Argument(help="Study database written by `uavloc sweep`.")],
-    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("results/report"),
+    out: Annotated[str, typer.Option(help="Output directory.")] = "results/report",
     accuracy: Annotated[float, typer.Option(help="Accuracy for 'waypoints needed', metres.")] = 1.0,
     seed: Annotated[int, typer.Option(help="Seed of the bootstrap resampling.")] = 0,
 ) -> None:
     """Statistics of a study: report.md, CSVs (episodes.csv, ...) and figures."""
     from uavloc.experiments.report import build_report
 
-    if not db.is_file():
-        raise InputError(f"study database {str(db)!r} does not exist")
-    if not (accuracy > 0):
-        raise InputError(f"--accuracy must be > 0, got {accuracy}")
-    _check_writable_dir(out)
-    info = build_report(db, out, accuracy, seed)
+    if not (0 < accuracy < math.inf):
+        raise InputError(f"--accuracy must be a positive number of metres, got {accuracy}")
+    _check_seed("--seed", seed)
+    info = build_report(db, _out_dir(out), accuracy, seed)
     print(f"wrote {out}/report.md and {len(info['files']) - 1} more files from {info['episodes']} episodes")
 
 
@@ -236,6 +261,7 @@ def scenario(
     config: Annotated[
         Path | None, typer.Option(help="Start from this scenario TOML instead of Table I.")
     ] = None,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing --out file.")] = False,
 ) -> None:
     """Print (or write) a scenario as TOML, Table I of the paper by default, with derived values."""
     import tomli_w
@@ -244,7 +270,14 @@ def scenario(
 
     sc = Scenario.load_toml(config) if config else Scenario.paper()
     if out is not None:
-        sc.save_toml(out)
+        if out.is_dir():
+            raise InputError(f"--out {str(out)!r} is a directory; give a file name")
+        if out.exists() and not force:
+            raise InputError(f"--out {str(out)!r} exists; add --force to overwrite it")
+        try:
+            sc.save_toml(out)
+        except OSError as exc:
+            raise InputError(f"cannot write {str(out)!r}: {exc.strerror or exc}") from None
         print(f"wrote {out}")
         return
     print(tomli_w.dumps(sc.to_dict()), end="")

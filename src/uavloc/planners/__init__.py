@@ -5,8 +5,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 from uavloc.errors import ConfigError
 from uavloc.planners.aco import ACOSettings, Algorithm1, Baseline1
 from uavloc.planners.base import Observation, Plan, Planner, RegionSummary, infeasibility, project_to_step_set
@@ -19,6 +17,7 @@ from uavloc.planners.peers import (
     OrbitSettings,
 )
 from uavloc.planners.sca import Algorithm2, Baseline2, SCASettings
+from uavloc.settings import check_fields
 
 PLANNERS: dict[str, type[Planner]] = {
     "baseline1": Baseline1,
@@ -45,12 +44,7 @@ def make_planner(name: str, **settings: object) -> Planner:
         if settings:
             raise ConfigError(f"planner {name!r} has no settings, got {', '.join(settings)}")
         return cls()
-    valid = {f.name for f in dataclasses.fields(settings_class)}
-    unknown = sorted(set(settings) - valid)
-    if unknown:
-        raise ConfigError(
-            f"unknown setting {unknown[0]!r} for planner {name!r}; valid: {', '.join(sorted(valid))}"
-        )
+    check_fields(settings_class, settings, f"planner {name!r}")
     return cls(settings_class(**settings))
 
 

@@ -32,11 +32,13 @@ Algorithm 1 starts each step from one step toward the estimate.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 from typing import ClassVar, Literal
 
 import numpy as np
+from cvxpy.error import SolverError
 from numpy.typing import NDArray
 
 from uavloc.errors import ConfigError
@@ -277,9 +279,15 @@ class _PenaltyWeightStep:
         self.problem = cp.Problem(cp.Minimize(objective), cons)
 
     def solve(self, u_new: FloatArray) -> tuple[FloatArray, FloatArray, float]:
+        import cvxpy as cp
+
         self.u_new.value = u_new
-        self.problem.solve(solver="CLARABEL")
-        if self.z.value is None:
+        with contextlib.suppress(cp.error.SolverError):
+            self.problem.solve(solver="CLARABEL")
+        if self.problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+            # Clarabel stalls on a few penalty problems (conditioning, not infeasibility): try SCS.
+            self.problem.solve(solver="SCS", eps_abs=1e-9, eps_rel=1e-9, max_iters=20_000)
+        if self.z.value is None or self.problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
             raise RuntimeError(f"ACO weight step status {self.problem.status}")
         return (
             np.asarray(self.z.value, dtype=float),
@@ -408,6 +416,10 @@ def _aco(
     return frame.back(u), status, len(objective), tuple(objective)
 
 
+def _reason(exc: Exception) -> str:
+    return f"{type(exc).__name__}: {exc}".splitlines()[0][:160]
+
+
 class Algorithm1(Planner):
     """The paper's Algorithm 1: P4 by ACO online, around the estimate ``p_proj`` of ``S_{n-1}``."""
 
@@ -423,9 +435,14 @@ class Algorithm1(Planner):
         sc = obs.scenario
         estimate = obs.summary.estimate_m
         init = toward(estimate, obs.previous_m, sc)[None, :]
-        u, status, iterations, objective = _aco(
-            obs.summary.region, init, obs.previous_m, estimate, sc, self.settings, use_inner=True
-        )
+        try:
+            u, status, iterations, objective = _aco(
+                obs.summary.region, init, obs.previous_m, estimate, sc, self.settings, use_inner=True
+            )
+        except (RuntimeError, SolverError) as exc:
+            # The predicted problem is infeasible (an empty region) or the conic solver failed:
+            # keep closing in on the estimate rather than hover.
+            return Plan(init[0], f"fallback: {_reason(exc)}; one step toward the estimate")
         return Plan(project_to_step_set(u[0], obs.previous_m, sc), status, iterations, objective)
 
 
@@ -459,15 +476,23 @@ class Baseline1(Planner):
             init = [obs.previous_m]
             for _ in range(sc.num_waypoints):
                 init.append(toward(target, init[-1], sc))
-            path, status, iterations, objective = _aco(
-                obs.summary.region,
-                np.array(init[1:]),
-                obs.previous_m,
-                target,
-                sc,
-                self.settings,
-                use_inner=False,
-            )
+            try:
+                path, status, iterations, objective = _aco(
+                    obs.summary.region,
+                    np.array(init[1:]),
+                    obs.previous_m,
+                    target,
+                    sc,
+                    self.settings,
+                    use_inner=False,
+                )
+            except (RuntimeError, SolverError) as exc:
+                path, status, iterations, objective = (
+                    np.array(init[1:]),
+                    f"fallback: {_reason(exc)}; the straight path",
+                    0,
+                    (),
+                )
             self._path = path
             self._info = (status, iterations, objective)
             status_out, iters_out, obj_out = self._info

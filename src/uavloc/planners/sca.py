@@ -82,6 +82,7 @@ def extreme_point(summary: RegionSummary, mode: str, rng: np.random.Generator, s
         res = extreme_point_by_sampling(region, source, rng, samples)
         if res.in_region:
             return res.point_m
+        center = source.center_m or center  # the fallback looks from the centre that was sampled around
     far = farthest_point(region, center)
     assert far is not None
     return far[0]

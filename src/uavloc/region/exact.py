@@ -154,7 +154,10 @@ def _unique_annuli(region: ConfidenceRegion) -> tuple[FloatArray, FloatArray, Fl
 
 
 def boundary_arcs(region: ConfidenceRegion) -> Arcs:
-    """Return the arcs that bound ``region`` (no arcs if and only if it is empty or unbounded).
+    """Return the arcs that bound ``region``.
+
+    A bounded region has no arcs if and only if it is empty. An unbounded region (no finite outer
+    radius) is bounded only by its inner circles, whose arcs are returned.
 
     For each circle, the crossings with the other annuli's circles are sorted and swept: each
     crossing enters or leaves one constraint, so a cumulative sum from a reference angle counts
@@ -167,7 +170,7 @@ def boundary_arcs(region: ConfidenceRegion) -> Arcs:
     under that waypoint (an arc of radius 0), if that point satisfies every other annulus.
     """
     tol = region.tolerance_m
-    if len(region) == 0 or not region.is_bounded:
+    if len(region) == 0:
         return _empty_arcs()
     centers, inner, outer, first_index = _unique_annuli(region)
     k = len(centers)
@@ -196,6 +199,41 @@ def boundary_arcs(region: ConfidenceRegion) -> Arcs:
     circ_c = centers[circ_ann]
     n_circ = len(circ_r)
 
+    # Circles are swept in chunks, so memory stays O(chunk x K) for regions of thousands of annuli.
+    chunk = max(1, 2_000_000 // (4 * k))
+    parts = [
+        _sweep(
+            circ_c[i : i + chunk], circ_r[i : i + chunk], circ_ann[i : i + chunk], centers, inner, outer, tol
+        )
+        for i in range(0, n_circ, chunk)
+    ]
+    rows = np.concatenate([p[0] + i for p, i in zip(parts, range(0, n_circ, chunk), strict=True)])
+    start = np.concatenate([p[1] for p in parts])
+    end = np.concatenate([p[2] for p in parts])
+    return Arcs(
+        centers_m=circ_c[rows],
+        radii_m=circ_r[rows],
+        start_rad=np.mod(start, TWO_PI),
+        span_rad=end - start,
+        outer=circ_outer[rows],
+        annulus=first_index[circ_ann[rows]].astype(np.intp),
+    )
+
+
+def _sweep(
+    circ_c: FloatArray,
+    circ_r: FloatArray,
+    circ_ann: NDArray[np.intp],
+    centers: FloatArray,
+    inner: FloatArray,
+    outer: FloatArray,
+    tol: float,
+) -> tuple[NDArray[np.intp], FloatArray, FloatArray]:
+    """Boundary pieces of the given circles: (circle index, start angle, end angle) of each."""
+    k = len(centers)
+    n_circ = len(circ_r)
+    has_outer = np.isfinite(outer)
+    has_inner = inner > tol
     # Crossings of circle i with both circles of every other annulus j:
     # |c_i + r_i e(theta) - c_j|^2 = R_j^2  <=>  cos(theta - phi_ij) = kappa. At phi + beta the
     # distance to c_j decreases (entering the disk of radius R_j), at phi - beta it increases.
@@ -244,7 +282,9 @@ def boundary_arcs(region: ConfidenceRegion) -> Arcs:
     # Sweep counter-clockwise from the reference.
     rel = ang - ref[:, None]
     rel = np.where(rel < 0.0, rel + TWO_PI, rel)  # inf stays inf
-    order = np.argsort(rel, axis=1)[:, :width]
+    # At equal angles the events that fix a constraint come first, so a zero-length piece where
+    # the region touches the circle (a zero-width annulus I = O crosses it there) has count 0.
+    order = np.lexsort((delta, rel), axis=1)[:, :width]
     rel = np.take_along_axis(rel, order, axis=1)
     counts = count0[:, None] + np.cumsum(np.take_along_axis(delta, order, axis=1), axis=1)
     piece_end = np.where(idx[None, :] + 1 < n_valid[:, None], rel[:, np.minimum(idx + 1, width - 1)], 0.0)
@@ -268,23 +308,19 @@ def boundary_arcs(region: ConfidenceRegion) -> Arcs:
     py = circ_c[rows, 1] + circ_r[rows] * np.sin(mid)
     d2 = (px[:, None] - centers[None, :, 0]) ** 2 + (py[:, None] - centers[None, :, 1]) ** 2
     inside = np.all((d2 >= lo2) & (d2 <= hi2), axis=1)
-    rows, start, end = rows[inside], start[inside], end[inside]
-    return Arcs(
-        centers_m=circ_c[rows],
-        radii_m=circ_r[rows],
-        start_rad=np.mod(start, TWO_PI),
-        span_rad=end - start,
-        outer=circ_outer[rows],
-        annulus=first_index[circ_ann[rows]].astype(np.intp),
-    )
+    return rows[inside], start[inside], end[inside]
 
 
 def farthest_point(region: ConfidenceRegion, point_m: ArrayLike) -> tuple[FloatArray, float] | None:
     """Return the point of ``region`` farthest from ``point_m`` and its distance (None if empty).
 
+    An unbounded region gives distance ``inf`` and a NaN point.
+
     Exact: on every boundary arc the candidate is the point radially opposite ``point_m`` when it
     lies on the arc, and the arc's endpoints.
     """
+    if len(region) > 0 and not region.is_bounded:
+        return np.full(2, math.nan), math.inf  # no farthest point: the region is unbounded
     arcs = region.arcs
     if arcs.count == 0:
         return None
@@ -310,12 +346,12 @@ def project(region: ConfidenceRegion, point_m: ArrayLike) -> tuple[FloatArray, f
     This is the projection ``P_S(p)`` of the paper, computed exactly: ``p`` itself if it lies in the
     region, else the nearest candidate on the boundary arcs.
     """
-    arcs = region.arcs
-    if arcs.count == 0:
-        return None
     p = np.asarray(point_m, dtype=float)
     if region.contains(p):
         return p.copy(), 0.0
+    arcs = region.arcs
+    if arcs.count == 0:
+        return None
     v = p - arcs.centers_m
     vn = np.hypot(v[:, 0], v[:, 1])
     theta = np.arctan2(v[:, 1], v[:, 0])

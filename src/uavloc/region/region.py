@@ -152,7 +152,10 @@ class ConfidenceRegion:
 
     @property
     def is_empty(self) -> bool:
-        """True if no point satisfies every annulus (to :attr:`tolerance_m`)."""
+        """True if no point satisfies every annulus (to :attr:`tolerance_m`).
+
+        A region without a finite outer radius is never empty: it is the plane minus disks.
+        """
         if len(self) == 0 or not self.is_bounded:
             return False
         return self.arcs.count == 0

@@ -110,13 +110,20 @@ class _Scaled:
 def _scaled(
     region: ConfidenceRegion, origin: FloatArray | None = None, scale: float | None = None
 ) -> _Scaled:
-    finite = region.outer_m[np.isfinite(region.outer_m)]
+    outer_or_inf = np.where(np.isfinite(region.outer_m), region.outer_m, np.inf)
+    tightest = int(np.argmin(outer_or_inf))
     if origin is None:
-        origin = region.centers_m.mean(axis=0)
-    if scale is None:
-        scale = max(
-            float(finite.max()) if finite.size else 1.0, float(np.abs(region.centers_m - origin).max()), 1e-12
+        # The region lies in its smallest outer disk: centre and scale on it (as the fast path).
+        origin = (
+            region.centers_m[tightest]
+            if np.isfinite(outer_or_inf[tightest])
+            else region.centers_m.mean(axis=0)
         )
+    if scale is None:
+        finite = region.outer_m[np.isfinite(region.outer_m)]
+        largest = float(finite.max()) if finite.size else 1.0
+        smallest = float(outer_or_inf[tightest]) if finite.size else 1.0
+        scale = max(smallest, 1e-6 * largest, 1e-12)
     u = (region.centers_m - origin) / scale
     dist = np.hypot(u[:, 0], u[:, 1])
     inner, outer = region.inner_m / scale, region.outer_m / scale
@@ -158,9 +165,12 @@ def relaxed_fast(region: ConfidenceRegion, tol: float = 1e-12) -> RelaxedCircle:
     finite = np.isfinite(outer_m)
     if k == 0 or not finite.any():
         return _trivial(region, "fast")  # type: ignore[return-value]
-    # Centre on the waypoints' mean, scale by the largest finite outer radius (as the SDP).
-    origin = centers.sum(axis=0) / k
-    scale = float(outer_m[finite].max()) or 1.0
+    # Centre on the smallest outer disk and scale by its radius: the region lies in that disk,
+    # so R <= 1 in these units and the binding constraints are O(1) however far other waypoints
+    # are (a constraint of a far, huge annulus is then a large number that is far from binding).
+    tightest = int(np.argmin(np.where(finite, outer_m, np.inf)))
+    origin = centers[tightest]
+    scale = max(float(outer_m[tightest]), 1e-6 * float(outer_m[finite].max()), 1e-12)
     u = (centers - origin) / scale
     uu = u[:, 0] * u[:, 0] + u[:, 1] * u[:, 1]
     # Rows 0..K-1 are the outer bounds, K..2K-1 the inner ones: sigma (w - 2 u.s) <= sigma k.
