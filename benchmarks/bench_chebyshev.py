@@ -74,7 +74,7 @@ def main() -> None:
   (target <= 2 ms: {"met" if med["exact"] <= 2e-3 else "NOT met"}).
 - Agreement fast vs refined SDP: radius {dr:.1e} relative, centre {dc:.1e} of the radius (regions with
   R >= 1 cm); largest absolute radius difference over all regions {da:.1e} m ({tiny} regions have R < 1 cm:
-  an outer bound clamped at h collapses them to a point, which the SDP resolves only to ~1e-4 m).
+  an outer bound clamped at h collapses them to a point, so they are compared in metres).
 """
     write_section("chebyshev", body)
     print(body)

@@ -51,7 +51,7 @@ def main() -> None:
             offline = ms[:: sc.num_waypoints]  # the first waypoint carries the whole offline plan
             rows.append(
                 f"| {name} | offline plan of all {sc.num_waypoints} waypoints: {np.median(offline):.1f} | "
-                f"{np.percentile(offline, 95):.1f} | {np.median(iters[name]):.0f} | "
+                f"{np.percentile(offline, 95):.1f} | {np.median(iters[name]) if iters[name] else 0:.0f} | "
                 f"{np.median(missions[name]):.2f} |"
             )
         else:

@@ -22,7 +22,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -33,6 +32,7 @@ import numpy as np
 from scipy import stats
 
 from uavloc.errors import ScenarioError
+from uavloc.settings import read_toml
 
 Point = tuple[float, float]
 CoverageMode = Literal["per_interval", "joint"]
@@ -282,14 +282,7 @@ class Scenario:
     def load_toml(cls, path: str | Path) -> Scenario:
         """Read a scenario from a TOML file: top-level keys or a ``[scenario]`` table."""
         path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ScenarioError(f"scenario file {str(path)!r} does not exist") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ScenarioError(f"cannot read scenario file {str(path)!r}: {exc}") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"scenario file {str(path)!r} is not valid TOML: {exc}") from None
+        data = read_toml(path, "scenario file", ScenarioError)
         if "scenario" in data and isinstance(data["scenario"], dict):
             # A run configuration: the scenario is its [scenario] table; other tables are not ours.
             stray = sorted(set(data) - {"scenario", "mission", "planners", "sweep"})

@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import tomllib
 import typing
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any, Literal
 
-from uavloc.errors import ConfigError
+from uavloc.errors import ConfigError, UavlocError
 
 
 def _fits(value: Any, hint: Any) -> str:
@@ -51,3 +53,20 @@ def check_fields(cls: type, values: Mapping[str, Any], where: str) -> None:
         why = _fits(value, hints[key])
         if why:
             raise ConfigError(f"{where}: {key} = {value!r} {why}")
+
+
+def read_toml(
+    path: str | Path, what: str = "config file", error: type[UavlocError] = ConfigError
+) -> dict[str, Any]:
+    """Read a TOML file, or raise ``error`` with one line saying what is wrong with it."""
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise error(f"{what} {str(path)!r} does not exist") from None
+    except IsADirectoryError:
+        raise error(f"{what} {str(path)!r} is a directory") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise error(f"cannot read {what} {str(path)!r}: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{what} {str(path)!r} is not valid TOML: {exc}") from None

@@ -17,7 +17,6 @@ Unknown tables or keys are errors naming them (:class:`~uavloc.errors.ConfigErro
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,7 +25,7 @@ from uavloc.errors import ConfigError, ScenarioError
 from uavloc.mission import MissionSettings
 from uavloc.planners import PLANNERS, Planner, make_planner
 from uavloc.scenario import Scenario
-from uavloc.settings import check_fields
+from uavloc.settings import check_fields, read_toml
 
 
 @dataclass(frozen=True)
@@ -98,13 +97,5 @@ def load_config(path: str | Path | None) -> RunConfig:
     """Read a run configuration TOML file (None gives the paper's defaults)."""
     if path is None:
         return RunConfig()
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"config file {str(path)!r} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read config file {str(path)!r}: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"config file {str(path)!r} is not valid TOML: {exc}") from None
+    data = read_toml(path)
     return parse_config(data, str(path))

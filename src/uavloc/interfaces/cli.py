@@ -169,23 +169,16 @@ def sweep(
 ) -> None:
     """Monte-Carlo sweep over scenarios x planners x seeds into an SQLite file; re-running resumes."""
     import os
-    import tomllib
 
     from uavloc.errors import ConfigError
     from uavloc.experiments.store import Store
     from uavloc.experiments.sweep import connect, episodes, episodes_per_second, load_sweep, run_sweep
+    from uavloc.settings import read_toml
 
     data: dict = {}
     source = "command line"
     if config is not None:
-        try:
-            data = tomllib.loads(config.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ConfigError(f"config file {str(config)!r} does not exist") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"cannot read config file {str(config)!r}: {exc}") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"config file {str(config)!r} is not valid TOML: {exc}") from None
+        data = read_toml(config)
         source = str(config)
     if workers < 0:
         raise ConfigError(f"--workers must be >= 0, got {workers}")

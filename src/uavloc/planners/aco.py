@@ -35,7 +35,7 @@ from __future__ import annotations
 import contextlib
 import math
 from dataclasses import dataclass
-from typing import ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from cvxpy.error import SolverError
@@ -165,6 +165,21 @@ def _direct_weights(
     return sol.phi, sol.omega[: len(known)], (sol.radius_m / frame.scale) ** 2, 1.0
 
 
+def _chained_steps(u: Any, start: Any, lo: Any, hi: Any) -> list[Any]:
+    """Constraints of ``u in U``: steps of at most one (step units) from ``start`` and in the area."""
+    import cvxpy as cp
+
+    m = u.shape[0]
+    steps = [cp.norm(u[0] - start) <= 1.0]
+    steps += [cp.norm(u[i] - u[i - 1]) <= 1.0 for i in range(1, m)]
+    ones = np.ones((m, 1))
+    return [
+        *steps,
+        u >= ones @ cp.reshape(lo, (1, 2), order="C"),
+        u <= ones @ cp.reshape(hi, (1, 2), order="C"),
+    ]
+
+
 class _DirectWaypointStep:
     """Block 2 of the direct formulation for ``m`` waypoints chained from ``u_{n-1}``, in cvxpy.
 
@@ -191,14 +206,7 @@ class _DirectWaypointStep:
         cost = cp.sum_squares(self.v + self.phi @ self.u)
         cost += self.phi @ (pred.a * cp.power(big_d, 3) + pred.b * cp.power(big_d, 4))
         cost += self.eps * cp.sum_squares(self.u - self.cur)
-        steps = [cp.norm(self.u[0] - self.start) <= 1.0]
-        steps += [cp.norm(self.u[i] - self.u[i - 1]) <= 1.0 for i in range(1, m)]
-        cons = [
-            *steps,
-            self.u >= np.ones((m, 1)) @ cp.reshape(self.lo, (1, 2), order="C"),
-            self.u <= np.ones((m, 1)) @ cp.reshape(self.hi, (1, 2), order="C"),
-        ]
-        self.problem = cp.Problem(cp.Minimize(cost), cons)
+        self.problem = cp.Problem(cp.Minimize(cost), _chained_steps(self.u, self.start, self.lo, self.hi))
 
     def solve(
         self,
@@ -311,14 +319,7 @@ class _PenaltyWaypointStep:
         self.scaled_target = cp.Parameter((m, 2))
         self.start, self.lo, self.hi = cp.Parameter(2), cp.Parameter(2), cp.Parameter(2)
         cost = cp.sum_squares(cp.multiply(self.root_w @ np.ones((1, 2)), self.u) - self.scaled_target)
-        steps = [cp.norm(self.u[0] - self.start) <= 1.0]
-        steps += [cp.norm(self.u[i] - self.u[i - 1]) <= 1.0 for i in range(1, m)]
-        cons = [
-            *steps,
-            self.u >= np.ones((m, 1)) @ cp.reshape(self.lo, (1, 2), order="C"),
-            self.u <= np.ones((m, 1)) @ cp.reshape(self.hi, (1, 2), order="C"),
-        ]
-        self.problem = cp.Problem(cp.Minimize(cost), cons)
+        self.problem = cp.Problem(cp.Minimize(cost), _chained_steps(self.u, self.start, self.lo, self.hi))
 
     def solve(
         self,
