@@ -185,3 +185,17 @@ def test_failures_fall_back_to_hovering(mode, fragment):
     for r in planned:
         assert r.status.startswith(fragment) and "\n" not in r.status
         assert (r.x, r.y) == tuple(sc.takeoff_m)  # hovered at u_0
+
+
+@pytest.mark.parametrize("model", ["paper", "model"])
+def test_aco_prediction_matches_the_sensing_model(model):
+    """The planners' scaled outer-radius prediction is (22) or the range model's, as in sensing.py."""
+    from uavloc.sensing import predicted_outer_model_m, predicted_outer_paper_m
+
+    sc = Scenario.paper()
+    pred = _Prediction.of(sc, model)
+    d = np.array([0.0, 5.0, 120.0, 800.0, 1400.0])
+    expected = (
+        predicted_outer_paper_m(d, sc.eta_per_m) if model == "paper" else predicted_outer_model_m(d, sc)
+    )
+    assert pred.outer(d / sc.step_m) * sc.step_m == pytest.approx(expected, rel=1e-12, abs=1e-12)

@@ -357,11 +357,6 @@ class Scenario:
         """Probability that the full region ``S_N`` contains the target, ``level ** K``."""
         return self.interval_level**self.num_annuli
 
-    @property
-    def area_box(self) -> tuple[float, float, float, float]:
-        """The area as ``(x_min, y_min, x_max, y_max)`` in metres."""
-        return (0.0, 0.0, self.area_m[0], self.area_m[1])
-
 
 def t_critical(level: float, num_samples: int) -> float:
     """Return the two-sided critical t value for a ``level`` interval from ``num_samples`` samples.

@@ -100,13 +100,6 @@ class Arcs:
         """Number of arcs (0 if and only if the region is empty)."""
         return len(self.radii_m)
 
-    def points_at(self, angles_rad: ArrayLike) -> FloatArray:
-        """Return points on each arc's circle at the given angles (broadcast against arcs)."""
-        a = np.asarray(angles_rad, dtype=float)
-        r = self.radii_m.reshape((-1,) + (1,) * (a.ndim - 1)) if a.ndim else self.radii_m
-        c = self.centers_m.reshape((-1,) + (1,) * (a.ndim - 1) + (2,)) if a.ndim else self.centers_m
-        return c + r[..., None] * np.stack([np.cos(a), np.sin(a)], axis=-1)
-
     @property
     def endpoints_m(self) -> FloatArray:
         """Start and end point of every arc, shape (A, 2, 2): the region's vertices."""

@@ -331,7 +331,7 @@ def _add_constraint(
 def relaxed_sdp(region: ConfidenceRegion, solver: str = "CLARABEL", refine: bool = True) -> RelaxedCircle:
     """Solve the paper's SDP (16) with the 3x3 PSD block ``[[W, s], [s^T, 1]] >= 0`` in cvxpy.
 
-    The data are centred on the waypoints' mean and divided by the largest finite outer radius.
+    The data are centred on the smallest outer disk and divided by its radius (the region lies in it).
     With ``refine`` (default) the SDP is solved a second time in coordinates centred on the first
     solution and scaled by its radius: the same problem, but the solver then resolves ``R^2``
     instead of the squared radii (~1e6 m^2) that it is a small difference of. ``cov_m2`` is the
