@@ -38,7 +38,7 @@ import numpy as np
 from uavloc.errors import ConfigError, ScenarioError
 from uavloc.experiments.config import RunConfig, parse_config
 from uavloc.experiments.parallel import imap_unordered
-from uavloc.experiments.store import EpisodeKey, EpisodeResult, Store
+from uavloc.experiments.store import WAYPOINT_COLUMNS, EpisodeKey, EpisodeResult, Store
 from uavloc.mission import MissionSettings, fly
 from uavloc.planners import PLANNERS, make_planner
 from uavloc.runtime import single_threaded_blas
@@ -225,29 +225,8 @@ def run_episode(episode: Episode) -> EpisodeResult:
     t0 = time.perf_counter()
     planner = make_planner(episode.planner, **episode.settings)
     res = fly(episode.scenario, planner, episode.seed_sequence(), episode.mission, scheme=episode.planner)
-    rows = [
-        (
-            r.n,
-            r.x,
-            r.y,
-            r.inner,
-            r.outer,
-            r.R_relaxed,
-            r.R_exact,
-            r.est_x,
-            r.est_y,
-            r.err,
-            r.err_relaxed,
-            r.err_exact,
-            r.err_ml,
-            int(r.covered),
-            int(r.empty),
-            r.status,
-            r.iterations,
-            r.solve_ms,
-        )
-        for r in res.records
-    ]
+    # Booleans are stored as SQLite integers; every column is a field of the record.
+    rows = [tuple(getattr(r, c) for c in WAYPOINT_COLUMNS) for r in res.records]
     last = res.final
     final = {
         "err": last.err,
