@@ -55,18 +55,25 @@ def check_fields(cls: type, values: Mapping[str, Any], where: str) -> None:
             raise ConfigError(f"{where}: {key} = {value!r} {why}")
 
 
-def read_toml(
-    path: str | Path, what: str = "config file", error: type[UavlocError] = ConfigError
-) -> dict[str, Any]:
-    """Read a TOML file, or raise ``error`` with one line saying what is wrong with it."""
+def read_text(path: str | Path, what: str = "file", error: type[UavlocError] = ConfigError) -> str:
+    """Read a UTF-8 text file, or raise ``error`` with one line saying what is wrong with it."""
     path = Path(path)
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        return path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise error(f"{what} {str(path)!r} does not exist") from None
     except IsADirectoryError:
         raise error(f"{what} {str(path)!r} is a directory") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise error(f"cannot read {what} {str(path)!r}: {exc}") from None
+
+
+def read_toml(
+    path: str | Path, what: str = "config file", error: type[UavlocError] = ConfigError
+) -> dict[str, Any]:
+    """Read a TOML file, or raise ``error`` with one line saying what is wrong with it."""
+    text = read_text(path, what, error)
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{what} {str(path)!r} is not valid TOML: {exc}") from None

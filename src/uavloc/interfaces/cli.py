@@ -26,16 +26,9 @@ app = typer.Typer(
 
 
 def _read_text(path: Path) -> str:
-    if str(path) == "-":
-        return sys.stdin.read()
-    try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"file {str(path)!r} does not exist") from None
-    except IsADirectoryError:
-        raise InputError(f"{str(path)!r} is a directory, not a file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read {str(path)!r}: {exc}") from None
+    from uavloc.settings import read_text
+
+    return sys.stdin.read() if str(path) == "-" else read_text(path, "file", InputError)
 
 
 @app.command()
