@@ -14,7 +14,7 @@ import numpy as np
 
 from _report import best_of, machine, stats_row, write_section
 from uavloc.region import ConfidenceRegion, chebyshev_circle, relaxed_fast, relaxed_sdp
-from uavloc.synthetic import random_region
+from uavloc.testing import random_region
 
 
 def main() -> None:
@@ -54,7 +54,7 @@ def main() -> None:
         k: float(np.median(v))
         for k, v in {"fast": t_fast, "sdp1": t_sdp1, "sdp2": t_sdp2, "exact": t_exact}.items()
     }
-    body = f"""## Chebyshev circles of one region (issue: core)
+    body = f"""## Chebyshev circles of one region
 
 `python benchmarks/bench_chebyshev.py --regions {args.regions} --seed {args.seed}` on {machine()}.
 {args.regions} regions of 18 annuli from the paper's model ({empty} of them empty); times in microseconds

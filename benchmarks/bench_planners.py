@@ -59,7 +59,7 @@ def main() -> None:
                 f"| {name} | {np.median(ms):.1f} | {np.percentile(ms, 95):.1f} | "
                 f"{np.median(iters[name]) if iters[name] else 0:.0f} | {np.median(missions[name]):.2f} |"
             )
-    body = f"""## Planning time per waypoint (issue: planners)
+    body = f"""## Planning time per waypoint
 
 `python benchmarks/bench_planners.py --seeds {args.seeds}` on {machine()}.
 The paper's scenario (Table I, N = 15), seeds 0..{args.seeds - 1}, default mission settings (the paper's

@@ -17,7 +17,7 @@ from _report import machine, write_section
 from uavloc.experiments.config import RunConfig
 from uavloc.experiments.store import Store
 from uavloc.experiments.sweep import SweepSpec, run_sweep
-from uavloc.planners import PLANNERS
+from uavloc.planners import BUILTIN_PLANNERS as PLANNERS
 
 
 def _rate(planners: tuple[str, ...], targets: int, workers: int, db: Path) -> tuple[float, int, float]:
@@ -56,7 +56,7 @@ def main() -> None:
                 f"{total} episodes in {wall:.0f} s ({wall / 60:.1f} min, {rate:.2f} episodes/s) "
                 f"over {len(runs)} run(s) on 2 local workers"
             )
-    body = f"""## Sweep throughput (issue: studies)
+    body = f"""## Sweep throughput
 
 `python benchmarks/bench_sweep.py --targets {args.targets}` on {machine()}.
 The paper's scenario (Table I, N = 15), default mission settings (sampling estimator, ML scoring),

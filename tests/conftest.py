@@ -7,7 +7,7 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 from uavloc.scenario import Scenario
-from uavloc.synthetic import random_region
+from uavloc.testing import random_region
 
 settings.register_profile(
     "uavloc", deadline=None, max_examples=60, suppress_health_check=[HealthCheck.too_slow], derandomize=True

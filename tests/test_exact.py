@@ -8,7 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from conftest import paper_regions
-from uavloc.region import ConfidenceRegion, chebyshev_circle, farthest_point, project
+from uavloc.region import ConfidenceRegion, boundary_arcs, chebyshev_circle, farthest_point, is_empty, project
 from uavloc.region.enclosing import minimum_enclosing_circle
 
 REL = 1e-9  # "exact" means to ~1e-9 relative: the rounding of squared radii of ~1e6 m^2
@@ -16,7 +16,7 @@ REL = 1e-9  # "exact" means to ~1e-9 relative: the rounding of squared radii of 
 
 def _dense_points(region, rng, count=20000):
     """Points of the region: its boundary arcs, densely, plus rejection samples of its interior."""
-    arcs = region.arcs
+    arcs = boundary_arcs(region)
     pts = [arcs.sample(200)]
     lo = arcs.sample(50).min(axis=0)
     hi = arcs.sample(50).max(axis=0)
@@ -62,7 +62,7 @@ def test_two_mirror_pieces():
     c = chebyshev_circle(reg)
     assert c.center_m == pytest.approx((0.0, 0.0), abs=1e-9)
     assert c.radius_m == pytest.approx(top, rel=1e-12)
-    assert reg.arcs.count == 8  # four arcs per piece
+    assert boundary_arcs(reg).count == 8  # four arcs per piece
 
 
 def test_point_region_and_empty():
@@ -108,11 +108,13 @@ def test_welzl_matches_brute_force():
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_exact_circle_encloses_dense_samples_and_touches(seed):
     rng = np.random.default_rng(100 + seed)
+    checked = 0
     for region, _ in paper_regions(seed, 25):
         c = chebyshev_circle(region)
         if c is None:
-            assert region.is_empty
+            assert is_empty(region)
             continue
+        checked += 1
         pts = _dense_points(region, rng)
         assert len(pts) > 0 and np.all(region.contains(pts))
         dist = np.hypot(pts[:, 0] - c.center_m[0], pts[:, 1] - c.center_m[1])
@@ -128,14 +130,17 @@ def test_exact_circle_encloses_dense_samples_and_touches(seed):
             minimum_enclosing_circle([tuple(p) for p in pts[:: max(1, len(pts) // 400)]])[2]
             <= c.radius_m + tol
         )
+    assert checked >= 15  # most regions of the model are not empty
 
 
 @pytest.mark.parametrize("seed", [4, 5])
 def test_projection_and_farthest_against_dense_samples(seed):
     rng = np.random.default_rng(seed)
+    checked = 0
     for region, target in paper_regions(seed, 15):
-        if region.is_empty:
+        if is_empty(region):
             continue
+        checked += 1
         pts = _dense_points(region, rng)
         for p in (target + rng.normal(0, 200, 2), rng.uniform(0, 1000, 2)):
             q, dist = project(region, p)
@@ -145,14 +150,17 @@ def test_projection_and_farthest_against_dense_samples(seed):
             q, far = farthest_point(region, p)
             assert region.contains(q)
             assert far >= np.hypot(pts[:, 0] - p[0], pts[:, 1] - p[1]).max() - 1e-9 * region.length_scale_m
+    assert checked >= 10
 
 
 def test_boundary_arcs_lie_on_the_boundary():
     rng = np.random.default_rng(8)
+    checked = 0
     for region, _ in paper_regions(8, 10):
-        if region.is_empty:
+        if is_empty(region):
             continue
-        arcs = region.arcs
+        checked += 1
+        arcs = boundary_arcs(region)
         frac = rng.uniform(0, 1, arcs.count)
         ang = arcs.start_rad + frac * arcs.span_rad
         pts = arcs.centers_m + arcs.radii_m[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])
@@ -161,6 +169,7 @@ def test_boundary_arcs_lie_on_the_boundary():
         normal = np.column_stack([np.cos(ang), np.sin(ang)]) * np.where(arcs.outer, 1.0, -1.0)[:, None]
         step = 1e-6 * region.length_scale_m
         assert not np.any(region.contains(pts + step * normal, tol_m=0.0))
+    assert checked >= 7
 
 
 # ------------------------------------------------------------------ invariances (hypothesis)
@@ -211,7 +220,7 @@ def test_zero_width_annuli_give_isolated_points():
     assert c.radius_m == pytest.approx(half, rel=1e-9) and c.center_m == pytest.approx((50.0, 0.0), abs=1e-9)
     r = [math.hypot(50, 30), math.hypot(50, 30), math.hypot(50, 70)]
     one = ConfidenceRegion.from_annuli([[0, 0], [100, 0], [0, 100]], r, r)  # S = {(50, 30)}
-    assert one.contains([50, 30]) and not one.is_empty
+    assert one.contains([50, 30]) and not is_empty(one)
     c = chebyshev_circle(one)
     assert c.radius_m < 1e-6 and c.center_m == pytest.approx((50.0, 30.0), abs=1e-6)
     rng = np.random.default_rng(3)
@@ -220,7 +229,7 @@ def test_zero_width_annuli_give_isolated_points():
         centers = rng.uniform(-300, 300, (2, 2))
         radii = np.hypot(*(centers - p).T)
         reg = ConfidenceRegion(centers, radii, radii)
-        assert not reg.is_empty and reg.contains(p)
+        assert not is_empty(reg) and reg.contains(p)
         axis = (centers[1] - centers[0]) / np.hypot(*(centers[1] - centers[0]))
         foot = centers[0] + ((p - centers[0]) @ axis) * axis
         mirror = 2 * foot - p
@@ -236,4 +245,4 @@ def test_unbounded_region_projection_and_farthest_point():
     q, dist = project(ring, [1.0, 0.0])
     assert q == pytest.approx([10.0, 0.0]) and dist == pytest.approx(9.0)
     assert project(ring, [20.0, 0.0])[1] == 0.0
-    assert farthest_point(ring, [0.0, 0.0])[1] == math.inf and not ring.is_empty
+    assert farthest_point(ring, [0.0, 0.0])[1] == math.inf and not is_empty(ring)

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from uavloc.mission import MissionSettings, fly
-from uavloc.planners import make_planner
-from uavloc.planners.base import Plan, Planner, toward
+from uavloc.planners import Plan, Planner, make_planner, toward
 from uavloc.region import ConfidenceRegion, chebyshev_circle, relaxed_fast
 from uavloc.scenario import Scenario
 

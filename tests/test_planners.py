@@ -7,18 +7,31 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from uavloc.conformance import check_planner, increases
 from uavloc.errors import ConfigError
 from uavloc.mission import MissionSettings, fly
-from uavloc.planners import PLANNERS, ACOSettings, Algorithm1, Algorithm2, Baseline1, make_planner
-from uavloc.planners.aco import _direct_weights, _Frame, _known_terms, _PenaltyWeightStep, _Prediction
-from uavloc.planners.base import Plan, Planner, infeasibility, project_to_step_set
+from uavloc.planners import (
+    BUILTIN_PLANNERS,
+    ACOSettings,
+    Algorithm1,
+    Algorithm2,
+    Baseline1,
+    Observation,
+    Plan,
+    Planner,
+    infeasibility,
+    make_planner,
+    project_to_step_set,
+)
+from uavloc.planners.aco import _direct_weights, _Frame, _known_terms, _PenaltyWeightStep
 from uavloc.planners.sca import SCASettings, sca_objective
 from uavloc.region import relaxed_fast
 from uavloc.scenario import Scenario
+from uavloc.sensing import OuterRadiusModel
+from uavloc.testing import check_planner
+from uavloc.testing.conformance import increases
 
 VARIANTS = {
-    **{name: (lambda name=name: make_planner(name)) for name in PLANNERS},
+    **{name: (lambda name=name: make_planner(name)) for name in BUILTIN_PLANNERS},
     "alg1-direct": lambda: Algorithm1(ACOSettings(formulation="direct")),
     "alg1-model": lambda: Algorithm1(ACOSettings(formulation="direct", outer_model="model")),
     "baseline1-direct": lambda: Baseline1(ACOSettings(formulation="direct")),
@@ -28,11 +41,11 @@ VARIANTS = {
 
 @pytest.mark.parametrize("name", sorted(VARIANTS))
 def test_conformance(name):
-    assert check_planner(VARIANTS[name]) == []
+    assert check_planner(VARIANTS[name]()) == []
 
 
 def test_registry_and_settings_errors():
-    assert set(PLANNERS) >= {"baseline1", "alg1", "alg2", "baseline2"}
+    assert set(BUILTIN_PLANNERS) >= {"baseline1", "alg1", "alg2", "baseline2"}
     with pytest.raises(ConfigError, match="unknown planner 'newton'"):
         make_planner("newton")
     with pytest.raises(ConfigError, match="planner 'alg1': unknown setting 'c3'"):
@@ -80,7 +93,7 @@ def test_penalty_block_matches_the_dual_in_the_large_penalty_limit(model):
     estimate = summary.estimate_m
     u_new = (prev + np.array([60.0, 40.0]))[None, :]
     frame = _Frame(estimate, sc.step_m)
-    pred = _Prediction.of(sc, model)
+    pred = OuterRadiusModel.of(sc, model).in_units_of(sc.step_m)
     _, _, exact_value, _ = _direct_weights(summary.region, u_new, pred, frame, use_inner=True)
     u_k, b_k, a_k = _known_terms(summary.region, frame, use_inner=True)
     step = _PenaltyWeightStep(u_k, b_k, a_k, 1, pred, ACOSettings(c1=1e5, c2=1e5), use_inner=True)
@@ -93,7 +106,7 @@ def test_penalty_block_matches_the_dual_in_the_large_penalty_limit(model):
 def test_direct_weights_are_the_relaxed_dual_of_the_predicted_region():
     sc, summary, prev = _mission_state()
     frame = _Frame(summary.estimate_m, sc.step_m)
-    pred = _Prediction.of(sc, "paper")
+    pred = OuterRadiusModel.of(sc, "paper").in_units_of(sc.step_m)
     u_new = (prev + np.array([0.0, 100.0]))[None, :]
     phi, omega, value, _ = _direct_weights(summary.region, u_new, pred, frame, use_inner=True)
     d = np.hypot(*(u_new[0] - summary.estimate_m))
@@ -109,14 +122,16 @@ def test_direct_weights_are_the_relaxed_dual_of_the_predicted_region():
         lambda: Algorithm1(),
         lambda: Algorithm1(ACOSettings(formulation="direct")),
         lambda: Baseline1(),
-        lambda: Baseline1(ACOSettings(formulation="direct")),
         lambda: Algorithm2(),
     ],
-    ids=["alg1-penalty", "alg1-direct", "baseline1-penalty", "baseline1-direct", "alg2"],
+    # Baseline 1's direct plan has no trace to check: (22) predicts a zero bound above the target,
+    # so its first ACO step cannot improve and it stops at once (docs/planners.md).
+    ids=["alg1-penalty", "alg1-direct", "baseline1-penalty", "alg2"],
 )
 def test_objectives_decrease_over_a_full_mission(factory):
     res = fly(Scenario.paper(), factory(), 5, MissionSettings(estimator="exact"))
     traces = [r.objective for r in res.records if len(r.objective) > 1]
+    assert traces  # some step iterated
     assert not any(increases(obj) for obj in traces), traces
 
 
@@ -125,7 +140,6 @@ def test_sca_ends_at_a_stationary_point_of_its_dc_objective():
     sc, summary, prev = _mission_state(seed=4, n=6)
     planner = Algorithm2(SCASettings(extreme="exact", tol_m=1e-6, max_iter=200))
     planner.reset(sc, np.random.default_rng(0))
-    from uavloc.planners.base import Observation
     from uavloc.planners.sca import extreme_point
 
     obs = Observation(7, np.array([prev]), summary, (summary,), sc, None)
@@ -135,7 +149,7 @@ def test_sca_ends_at_a_stationary_point_of_its_dc_objective():
     est = summary.estimate_m
     grad = 2 * (u - s)
 
-    def convexified(v):
+    def convexified(v):  # (22) written out, independently of OuterRadiusModel
         d = np.hypot(*(v - est))
         return (d + sc.eta_per_m * d * d) ** 2 - grad @ v
 
@@ -143,7 +157,7 @@ def test_sca_ends_at_a_stationary_point_of_its_dc_objective():
     a = np.linspace(0, 2 * np.pi, 120)[None, :]
     grid = np.stack([prev[0] + r * np.cos(a), prev[1] + r * np.sin(a)], axis=-1).reshape(-1, 2)
     grid = grid[np.all((grid >= 0) & (grid <= 1000), axis=1)]
-    scale = abs(sca_objective(u, est, s, sc.eta_per_m)) + 1.0
+    scale = abs(sca_objective(u, est, s, OuterRadiusModel.of(sc, "paper"))) + 1.0
     assert min(convexified(v) for v in grid) >= convexified(u) - 1e-4 * scale
 
 
@@ -188,14 +202,56 @@ def test_failures_fall_back_to_hovering(mode, fragment):
 
 
 @pytest.mark.parametrize("model", ["paper", "model"])
-def test_aco_prediction_matches_the_sensing_model(model):
-    """The planners' scaled outer-radius prediction is (22) or the range model's, as in sensing.py."""
-    from uavloc.sensing import predicted_outer_model_m, predicted_outer_paper_m
-
-    sc = Scenario.paper()
-    pred = _Prediction.of(sc, model)
+def test_outer_radius_model_is_22_or_the_range_model(model):
+    """The one outer-radius model, in metres and in the planners' step units, against the formulas."""
+    sc = Scenario.paper().replace(altitude_m=80.0, samples_per_waypoint=21, confidence=0.95)
     d = np.array([0.0, 5.0, 120.0, 800.0, 1400.0])
+    slant = np.hypot(d, sc.altitude_m)
     expected = (
-        predicted_outer_paper_m(d, sc.eta_per_m) if model == "paper" else predicted_outer_model_m(d, sc)
+        d + sc.eta_per_m * d * d  # (22), ground distance
+        if model == "paper"
+        else np.sqrt(
+            (slant + sc.t_quantile * sc.eta_per_m * slant**2 / np.sqrt(sc.samples_per_waypoint)) ** 2
+            - sc.altitude_m**2
+        )
     )
-    assert pred.outer(d / sc.step_m) * sc.step_m == pytest.approx(expected, rel=1e-12, abs=1e-12)
+    pred = OuterRadiusModel.of(sc, model)
+    assert pred.outer_m(d) == pytest.approx(expected, rel=1e-12, abs=1e-12)
+    scaled = pred.in_units_of(sc.step_m)
+    assert scaled.outer_m(d / sc.step_m) * sc.step_m == pytest.approx(expected, rel=1e-12, abs=1e-12)
+
+
+class _Leaky(Planner):
+    """Turns a little further at every call, and never forgets it: reset() keeps the state."""
+
+    name = "leaky"
+
+    def __init__(self, settings=None):
+        super().__init__(settings)
+        self.calls = 0
+
+    def plan(self, obs):
+        self.calls += 1
+        angle = 0.1 * self.calls
+        goal = obs.previous_m + 50.0 * np.array([np.cos(angle), np.sin(angle)])
+        return Plan(project_to_step_set(goal, obs.previous_m, obs.scenario), "optimal")
+
+
+class _ReadsTarget(Planner):
+    name = "peeks"
+
+    def plan(self, obs):
+        return Plan(project_to_step_set(obs.scenario.target_m, obs.previous_m, obs.scenario), "optimal")
+
+
+def test_conformance_catches_state_left_by_reset_and_reading_the_target():
+    problems = check_planner(_Leaky())
+    assert any("reset() left state behind" in p for p in problems), problems
+    problems = check_planner(_ReadsTarget())
+    assert any("depend on scenario.target_m" in p for p in problems), problems
+
+
+def test_the_generic_constructor_checks_the_settings_type():
+    with pytest.raises(ConfigError, match="takes SCASettings, got ACOSettings"):
+        Algorithm2(ACOSettings())
+    assert Algorithm2().settings == SCASettings()

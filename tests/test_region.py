@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from uavloc.errors import InputError
-from uavloc.region import ConfidenceRegion
+from uavloc.region import ConfidenceRegion, chebyshev_circle, is_empty
 
 
 def test_contains_is_vectorized_and_exact_on_hand_case():
@@ -27,12 +27,12 @@ def test_with_annulus_returns_new_region_and_intersects():
 
 def test_emptiness_is_a_result():
     far = ConfidenceRegion.from_annuli([[0.0, 0.0], [10.0, 0.0]], [0.0, 0.0], [3.0, 3.0])
-    assert far.is_empty and far.chebyshev is None
+    assert is_empty(far) and chebyshev_circle(far) is None
     hole = ConfidenceRegion.from_annuli([[0.0, 0.0], [0.0, 0.0]], [0.0, 2.0], [1.0, 3.0])
-    assert hole.is_empty
-    assert not ConfidenceRegion.empty_plane().is_empty
+    assert is_empty(hole)
+    assert not is_empty(ConfidenceRegion.empty_plane())
     ring = ConfidenceRegion.from_annuli([[0.0, 0.0]], [2.0], [np.inf])  # alpha = 1: unbounded
-    assert not ring.is_empty and ring.chebyshev.radius_m == np.inf
+    assert not is_empty(ring) and chebyshev_circle(ring).radius_m == np.inf
 
 
 @pytest.mark.parametrize(

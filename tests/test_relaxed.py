@@ -12,7 +12,7 @@ from test_exact import _rotate, small_regions
 from uavloc.region import ConfidenceRegion, chebyshev_circle, relaxed_dual, relaxed_fast, relaxed_sdp
 from uavloc.region.relaxed import dual_objective, relaxed_circle
 
-# Agreement required by the issue: 1e-6 relative on the radius, 1e-6 of the radius on the centre.
+# Agreement required of the fast path: 1e-6 relative on the radius, 1e-6 of the radius on the centre.
 # The refined SDP/dual reach ~1e-10 and ~1e-8 (Clarabel at 1e-10 tolerances), the fast path is
 # exact to rounding, so 1e-6 leaves a wide margin.
 RTOL = 1e-6
@@ -71,10 +71,12 @@ def test_fast_sdp_dual_agree_on_paper_model_regions(seed):
 @pytest.mark.parametrize("seed", [21, 22])
 def test_fast_path_kkt_certificate(seed):
     """The fast path's weights are dual feasible and their dual value equals its primal value."""
+    checked = 0
     for region, _ in paper_regions(seed, 40):
         sol = relaxed_fast(region)
         if not sol.ok:
             continue
+        checked += 1
         phi, omega = sol.phi, sol.omega
         assert np.all(phi >= 0) and np.all(omega >= 0)
         assert phi.sum() - omega.sum() == pytest.approx(1.0, abs=1e-9)  # t = 1
@@ -94,16 +96,20 @@ def test_fast_path_kkt_certificate(seed):
         assert np.all(lin <= region.outer_m**2 + tol) and np.all(lin >= region.inner_m**2 - tol)
         assert np.all(phi * (region.outer_m**2 - lin) <= tol)
         assert np.all(omega * (lin - region.inner_m**2) <= tol)
+    assert checked >= 30
 
 
 def test_sdp_multipliers_are_the_dual_weights():
+    checked = 0
     for region, _ in paper_regions(31, 6, sizes=(6, 18)):
         sdp, fast = relaxed_sdp(region), relaxed_fast(region)
         if not fast.ok:
             continue
+        checked += 1
         assert np.allclose(sdp.phi, fast.phi, atol=1e-5) and np.allclose(sdp.omega, fast.omega, atol=1e-5)
         assert sdp.t == pytest.approx(1.0, abs=1e-6)
         assert np.trace(sdp.cov_m2) == pytest.approx(sdp.radius_m**2, rel=1e-5)
+    assert checked >= 4
 
 
 def test_infeasible_and_unbounded():

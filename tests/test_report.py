@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from uavloc.experiments.report import build_report, summarize, wilson
-from uavloc.experiments.store import EpisodeResult, Store
+from uavloc.experiments.store import WAYPOINT_FIELDS, EpisodeResult, Store
 from uavloc.interfaces.cli import main
 from uavloc.scenario import Scenario
 
@@ -27,40 +27,38 @@ def _known_db(path, rng):
                 for n in NS:
                     err, rr, rx = rng.lognormal(0, 1, 3) * (10.0 if planner == "alpha" else 1.0)
                     covered = int(rng.random() < 0.7)
-                    rows.append(
-                        (
-                            n,
-                            0.0,
-                            0.0,
-                            1.0,
-                            2.0,
-                            rr + rx,
-                            rx,
-                            0.0,
-                            0.0,
-                            err,
-                            err * 2,
-                            err * 3,
-                            err / 2,
-                            covered,
-                            0,
-                            "optimal",
-                            1,
-                            float(seed + n),
-                        )
-                    )
+                    values = {
+                        "n": n,
+                        "x": 0.0,
+                        "y": 0.0,
+                        "inner": 1.0,
+                        "outer": 2.0,
+                        "R_relaxed": rr + rx,
+                        "R_exact": rx,
+                        "est_x": 0.0,
+                        "est_y": 0.0,
+                        "err": err,
+                        "covered": covered,
+                        "status": "optimal",
+                        "solve_ms": float(seed + n),
+                        "err_relaxed": err * 2,
+                        "err_exact": err * 3,
+                        "err_ml": err / 2,
+                        "empty": 0,
+                        "iterations": 1,
+                    }
+                    rows.append(tuple(values[c] for c in WAYPOINT_FIELDS))
                     truth.setdefault((planner, n), []).append((err, rr + rx, rx, covered, float(seed + n)))
-                last = rows[-1]
                 result = EpisodeResult(
                     (sc.digest(), planner, "cfg", 1, seed),
                     sc.to_dict(),
                     {},
                     target,
                     {
-                        "err": last[9],
-                        "R_relaxed": last[5],
-                        "R_exact": last[6],
-                        "covered": bool(last[13]),
+                        "final_err": values["err"],
+                        "final_R_relaxed": values["R_relaxed"],
+                        "final_R_exact": values["R_exact"],
+                        "covered": bool(values["covered"]),
                         "fallbacks": 0,
                     },
                     rows,
@@ -121,16 +119,10 @@ def test_report_statistics_match_numpy(tmp_path):
         expected = np.median(firsts) if np.mean(np.isfinite(firsts)) >= 0.5 else math.inf
         assert float(r["median_waypoints"]) == expected
     episodes = list(csv.reader((tmp_path / "out" / "episodes.csv").open()))
-    assert episodes[0] == [
-        "planner",
-        "seed",
-        "target_x",
-        "target_y",
-        "final_err",
-        "final_R_relaxed",
-        "final_R_exact",
-        "covered",
-    ]
+    assert (
+        ",".join(episodes[0])
+        == "planner,seed,target_x,target_y,final_err,final_R_relaxed,final_R_exact,covered"
+    )
     body = episodes[1:]
     assert len(body) == 14
     keys = [(r[0], float(r[2]), float(r[3]), int(r[1])) for r in body]

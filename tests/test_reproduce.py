@@ -49,6 +49,7 @@ def test_csv_radii_recompute_from_its_own_annuli(paper_run):
     rows = list(csv.DictReader((paper_run / "waypoints.csv").open()))
     for scheme in ("baseline1", "alg1", "alg2", "baseline2"):
         mine = [r for r in rows if r["scheme"] == scheme]
+        assert len(mine) == Scenario.paper().num_annuli
         for i, row in enumerate(mine):
             prefix = mine[: i + 1]
             region = ConfidenceRegion.from_annuli(
@@ -84,7 +85,7 @@ def test_multi_seed_run_with_config(tmp_path):
     )
     summary = reproduce(load_config(cfg), tmp_path / "out", seed=1, seeds=3, workers=1)
     seeds_csv = (tmp_path / "out" / "seeds.csv").read_text().splitlines()
-    assert seeds_csv[0] == "scheme,seed,n,R_relaxed,R_exact,err,covered,solve_ms,x,y"
+    assert seeds_csv[0] == "scheme,seed,n,x,y,R_relaxed,R_exact,err,covered,solve_ms"
     assert len(seeds_csv) == 1 + 4 * 3 * (3 + 3)
     assert (tmp_path / "out" / "fig5_seeds.png").exists()
     assert set(summary["seeds"]["final"]) == {"baseline1", "alg1", "alg2", "baseline2"}

@@ -7,6 +7,7 @@ from uavloc.region import (
     ConfidenceRegion,
     extreme_point_by_sampling,
     farthest_point,
+    is_empty,
     project,
     project_by_sampling,
     relaxed_fast,
@@ -17,7 +18,7 @@ from uavloc.region import (
 def test_projection_by_sampling_is_seeded_feasible_and_never_beats_exact():
     count = 0
     for region, target in paper_regions(51, 8, sizes=(3, 12)):
-        if region.is_empty:
+        if is_empty(region):
             continue
         point = target + np.array([80.0, -60.0])
         a = project_by_sampling(region, point, np.random.default_rng(5))
@@ -39,13 +40,16 @@ def test_projection_by_sampling_returns_inside_point_itself():
 
 
 def test_extreme_point_by_sampling_is_dominated_by_the_exact_farthest_point():
+    checked = 0
     for region, _ in paper_regions(52, 8, sizes=(3, 12)):
         for relaxed in (relaxed_fast(region), relaxed_sdp(region)):
             if not relaxed.ok:
                 continue
+            checked += 1
             res = extreme_point_by_sampling(region, relaxed, np.random.default_rng(1), num_samples=500)
             _, far = farthest_point(region, relaxed.center_m)
             if res.in_region:
                 assert np.hypot(*(res.point_m - relaxed.center_m)) <= far + 1e-9 * region.length_scale_m
             else:
                 assert res.feasible_samples == 0
+    assert checked >= 10

@@ -5,11 +5,10 @@ from scipy import stats
 from uavloc.errors import InputError
 from uavloc.region import ConfidenceRegion
 from uavloc.sensing import (
+    OuterRadiusModel,
     confidence_interval,
     ground_radius_m,
     noise_std_m,
-    predicted_outer_model_m,
-    predicted_outer_paper_m,
     sample_ranges,
     slant_range_m,
 )
@@ -20,7 +19,7 @@ def test_slant_range_and_noise(paper):
     assert d[0] == pytest.approx(np.sqrt(100**2 + 900**2 + 550**2))
     assert d[1] == pytest.approx(100.0)
     sigma = noise_std_m(d, paper.eta_per_m)
-    # MATH-NOTES: ~50 m at take-off, 0.45 m directly above the target
+    # sigma = eta d^2: ~50 m at take-off (d ~ 1060 m), 0.45 m directly above the target (d = h)
     assert sigma[0] == pytest.approx(50.0, rel=0.02)
     assert sigma[1] == pytest.approx(0.4472, rel=1e-3)
 
@@ -75,10 +74,11 @@ def test_bad_samples_are_rejected():
 
 def test_predicted_outer_radii(paper):
     eta = paper.eta_per_m
-    assert predicted_outer_paper_m(0.0, eta) == 0.0
-    assert predicted_outer_paper_m(1000.0, eta) == pytest.approx(1000.0 + eta * 1e6)
-    # directly above: sqrt(2 h t sigma / sqrt(M)) ~ 6 m (MATH-NOTES)
-    above = float(predicted_outer_model_m(0.0, paper))
+    paper22 = OuterRadiusModel.of(paper, "paper")
+    assert paper22.outer_m(0.0) == 0.0
+    assert paper22.outer_m(1000.0) == pytest.approx(1000.0 + eta * 1e6)
+    # directly above: about sqrt(2 h t sigma / sqrt(M)), ~6 m (docs/decisions.md)
+    above = float(OuterRadiusModel.of(paper, "model").outer_m(0.0))
     half = paper.t_quantile * eta * 100.0**2 / np.sqrt(41)
     assert above == pytest.approx(np.sqrt((100 + half) ** 2 - 100**2))
     assert 5.0 < above < 7.0

@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize
 
 from uavloc.scenario import Scenario
+from uavloc.sensing import noise_std_m
 
 FloatArray = NDArray[np.float64]
 
@@ -58,10 +59,10 @@ def negative_log_likelihood(points_m: ArrayLike, stats: RangeStats, scenario: Sc
     """``L(p)`` of the module docstring at each point (vectorized over ``points_m[..., 2]``)."""
     p = np.asarray(points_m, dtype=float)
     diff = p[..., None, :] - stats.waypoints_m
-    d2 = scenario.altitude_m**2 + np.einsum("...ki,...ki->...k", diff, diff)
-    var = scenario.eta_per_m**2 * d2 * d2
+    d = np.sqrt(scenario.altitude_m**2 + np.einsum("...ki,...ki->...k", diff, diff))
+    var = noise_std_m(d, scenario.eta_per_m) ** 2
     m = stats.count
-    spread = (m - 1) * stats.std_m**2 + m * (stats.mean_m - np.sqrt(d2)) ** 2
+    spread = (m - 1) * stats.std_m**2 + m * (stats.mean_m - d) ** 2
     return np.sum(spread / (2.0 * var) + 0.5 * m * np.log(var), axis=-1)
 
 
@@ -131,7 +132,8 @@ def fisher_information(
     p = np.asarray(point_m, dtype=float)
     diff = p - np.asarray(waypoints_m, dtype=float).reshape(-1, 2)
     d2 = scenario.altitude_m**2 + np.einsum("ki,ki->k", diff, diff)
-    weight = np.asarray(counts, dtype=float) * (1.0 / (scenario.eta_per_m**2 * d2 * d2) + 8.0 / d2) / d2
+    var = noise_std_m(np.sqrt(d2), scenario.eta_per_m) ** 2
+    weight = np.asarray(counts, dtype=float) * (1.0 / var + 8.0 / d2) / d2
     return np.einsum("k,ki,kj->ij", weight, diff, diff)
 
 
@@ -145,7 +147,7 @@ def crb_with_candidates(
     p = np.asarray(point_m, dtype=float)
     diff = p - np.asarray(candidates_m, dtype=float).reshape(-1, 2)
     d2 = scenario.altitude_m**2 + np.einsum("ki,ki->k", diff, diff)
-    w = count * (1.0 / (scenario.eta_per_m**2 * d2 * d2) + 8.0 / d2) / d2
+    w = count * (1.0 / noise_std_m(np.sqrt(d2), scenario.eta_per_m) ** 2 + 8.0 / d2) / d2
     # A vanishing ridge keeps F invertible with one or two collinear waypoints.
     f = base_fim + 1e-12 * max(np.trace(base_fim), 1e-12) * np.eye(2)
     f_inv = np.linalg.inv(f)

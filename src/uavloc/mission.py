@@ -15,22 +15,21 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from uavloc.errors import ConfigError
 from uavloc.estimation import RangeStats, ml_estimate
-from uavloc.planners.base import Observation, Planner, RegionSummary
-from uavloc.region import ConfidenceRegion, project, project_by_sampling, relaxed_circle
+from uavloc.planners.base import Observation, Planner
+from uavloc.region import ConfidenceRegion, RegionSummary, summarize
+from uavloc.region.analysis import ESTIMATORS, Estimator
 from uavloc.scenario import Scenario
 from uavloc.sensing import RangeInterval, confidence_interval, noise_std_m, slant_range_m
 
 FloatArray = NDArray[np.float64]
-Estimator = Literal["sampling", "exact"]
 
 
 @dataclass(frozen=True)
@@ -57,9 +56,7 @@ class MissionSettings:
     score_ml: bool = True
 
     def __post_init__(self) -> None:
-        from uavloc.errors import ConfigError
-
-        if self.estimator not in ("sampling", "exact"):
+        if self.estimator not in ESTIMATORS:
             raise ConfigError(f"estimator = {self.estimator!r} must be 'sampling' or 'exact'")
         if self.projection_samples < 1:
             raise ConfigError(f"projection_samples = {self.projection_samples} must be >= 1")
@@ -130,50 +127,6 @@ class MissionResult:
     def waypoints_m(self) -> FloatArray:
         """All waypoints, shape (K, 2)."""
         return np.array([[r.x, r.y] for r in self.records])
-
-
-def summarize(
-    region: ConfidenceRegion, settings: MissionSettings, rng: np.random.Generator, fallback_m: ArrayLike
-) -> RegionSummary:
-    """Analyse a region: relaxed and exact circles and the position estimate ``p_proj``.
-
-    The estimate always lies in the region when the region has points. When Gaussian sampling
-    finds no feasible sample (the SDP solution is often rank one at a point just outside a thin
-    region), the exact projection of the relaxed centre is used and the status says so. If the
-    region is empty the estimate falls back to the relaxed centre (if the relaxed problem is
-    feasible) or to ``fallback_m`` (the previous estimate). If it is unbounded (confidence 1), it
-    keeps ``fallback_m``.
-    """
-    relaxed = relaxed_circle(region, settings.relaxed_method)
-    exact = region.chebyshev
-    fallback = np.asarray(fallback_m, dtype=float)
-    if exact is None:
-        if relaxed.ok:
-            return RegionSummary(
-                region, relaxed, None, np.asarray(relaxed.center_m), "fallback: empty region, relaxed centre"
-            )
-        return RegionSummary(
-            region, relaxed, None, fallback.copy(), "fallback: empty region, previous estimate"
-        )
-    if not math.isfinite(exact.radius_m):
-        return RegionSummary(
-            region, relaxed, exact, fallback.copy(), "fallback: unbounded region, previous estimate"
-        )
-    center = np.asarray(relaxed.center_m) if relaxed.ok else np.asarray(exact.center_m)
-    if settings.estimator == "sampling":
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # an inaccurate SDP only changes the sampled candidates
-            sampled = project_by_sampling(region, center, rng, settings.projection_samples)
-        if sampled.in_region:
-            return RegionSummary(region, relaxed, exact, sampled.point_m, "sampling")
-    point = project(region, center)
-    assert point is not None
-    status = (
-        "projection"
-        if settings.estimator == "exact"
-        else "sampling: no sample in the region, exact projection"
-    )
-    return RegionSummary(region, relaxed, exact, point[0], status)
 
 
 class _Sensor:
@@ -306,7 +259,14 @@ def fly(
         waypoints.append(u)
         means.append(float(ci.mean_m))
         stds.append(float(ci.std_m))
-        summary = summarize(region, settings, est_rng, estimate)
+        summary = summarize(
+            region,
+            est_rng,
+            estimate,
+            estimator=settings.estimator,
+            projection_samples=settings.projection_samples,
+            relaxed_method=settings.relaxed_method,
+        )
         estimate = summary.estimate_m
         summaries.append(summary)
         ml = ml_estimate(ranges(), scenario) if settings.score_ml else None

@@ -17,6 +17,7 @@ passed in.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -152,26 +153,68 @@ def confidence_interval(samples_m: ArrayLike, altitude_m: float, level: float) -
     )
 
 
-def predicted_outer_paper_m(ground_distance_m: ArrayLike, eta_per_m: float) -> FloatArray:
-    """Return the paper's approximation (22) of the outer radius: ``d~ + eta d~^2``.
+OuterModelName = Literal["paper", "model"]
+OUTER_MODELS: tuple[str, ...] = ("paper", "model")
 
-    ``d~`` is the *ground* distance from the waypoint to the position estimate. This is what the
-    paper's planners (P3, P4, Algorithm 2) use; it tends to 0 directly above the estimate.
+
+@dataclass(frozen=True)
+class OuterRadiusModel:
+    """The predicted outer ground radius of a new measurement, ``rho`` metres from a point ``p``.
+
+    Planners that cannot know a future interval predict its outer radius around a position ``p``
+    (the estimate, or the target when it is known). Both predictions have the form
+
+        O^2 = rho^2 + a D^3 + b D^4,   D = sqrt(rho^2 + height^2),
+
+    which is convex in the waypoint (that makes the ACO and SCA subproblems convex):
+
+    * ``"paper"``, (22): ``O = rho + eta rho^2`` with ``rho`` the ground distance, so ``a = 2 eta``,
+      ``b = eta^2`` and ``height = 0``. It tends to 0 directly above ``p``;
+    * ``"model"``: the range model's ``O = sqrt((D + c D^2)^2 - h^2)`` with ``D`` the slant range and
+      ``c = t eta / sqrt(M)``: the annulus (9) of an exact sample mean and a sample deviation
+      equal to ``sigma = eta D^2``. So ``a = 2 c``, ``b = c^2``, ``height = h``. Directly above
+      ``p`` it is about ``sqrt(2 h t sigma / sqrt(M))`` (~6 m with Table I).
+
+    Attributes
+    ----------
+    a : float
+        Coefficient of ``D^3``, 1/m.
+    b : float
+        Coefficient of ``D^4``, 1/m^2.
+    height_m : float
+        The height in ``D``, metres (0 for the paper's ground-distance form).
     """
-    d = np.asarray(ground_distance_m, dtype=float)
-    return d + eta_per_m * d * d
 
+    a: float
+    b: float
+    height_m: float
 
-def predicted_outer_model_m(ground_distance_m: ArrayLike, scenario: Scenario) -> FloatArray:
-    """Return the outer ground radius the range model predicts for a noise-free sample spread.
+    @classmethod
+    def of(cls, scenario: Scenario, name: str) -> OuterRadiusModel:
+        """The model ``name`` (``"paper"`` or ``"model"``) of a scenario."""
+        if name == "paper":
+            eta = scenario.eta_per_m
+            return cls(2.0 * eta, eta * eta, 0.0)
+        if name == "model":
+            c = scenario.t_quantile * scenario.eta_per_m / np.sqrt(scenario.samples_per_waypoint)
+            return cls(2.0 * c, c * c, scenario.altitude_m)
+        raise InputError(f"outer_model = {name!r} must be one of {', '.join(OUTER_MODELS)}")
 
-    ``sqrt((d + t sigma / sqrt(M))^2 - h^2)`` with ``d`` the slant range and ``sigma = eta d^2``:
-    the annulus (9) one would get if the sample mean were exact and the sample std equal to
-    ``sigma``. Unlike (22) it stays about ``sqrt(2 h t sigma / sqrt(M))`` (~6 m with Table I)
-    directly above the estimate. Offered as a model-consistent option for the planners.
-    """
-    rho = np.asarray(ground_distance_m, dtype=float)
-    h = scenario.altitude_m
-    d = np.sqrt(h * h + rho * rho)
-    half = scenario.t_quantile * scenario.eta_per_m * d * d / np.sqrt(scenario.samples_per_waypoint)
-    return ground_radius_m(d + half, h)
+    def in_units_of(self, length_m: float) -> OuterRadiusModel:
+        """The same model with lengths measured in units of ``length_m`` (for scaled solvers)."""
+        return OuterRadiusModel(self.a * length_m, self.b * length_m * length_m, self.height_m / length_m)
+
+    def excess_m2(self, ground_distance_m: ArrayLike) -> FloatArray:
+        """``O^2 - rho^2 = a D^3 + b D^4``, m^2."""
+        rho = np.asarray(ground_distance_m, dtype=float)
+        d = np.sqrt(rho * rho + self.height_m * self.height_m)
+        return self.a * d**3 + self.b * d**4
+
+    def outer_sq_m2(self, ground_distance_m: ArrayLike) -> FloatArray:
+        """The predicted ``O^2``, m^2."""
+        rho = np.asarray(ground_distance_m, dtype=float)
+        return rho * rho + self.excess_m2(rho)
+
+    def outer_m(self, ground_distance_m: ArrayLike) -> FloatArray:
+        """The predicted outer ground radius ``O``, metres."""
+        return np.sqrt(self.outer_sq_m2(ground_distance_m))

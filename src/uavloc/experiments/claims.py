@@ -1,7 +1,7 @@
 """The claims of the paper's Sec. V, measured over many seeds (``claims.md`` of ``reproduce --seeds``).
 
-Each function takes the per-waypoint rows of :func:`uavloc.experiments.reproduce.run_seeds`,
-``(scheme, seed, n, R_relaxed, R_exact, err, covered, solve_ms, x, y)``, and returns numbers;
+Each function takes the per-waypoint rows of :func:`uavloc.experiments.reproduce.run_seeds`
+(``seeds.csv`` column -> value) and returns numbers;
 :func:`claims_markdown` sets them beside the paper's words, for the relaxed radius (the paper's
 metric) and the exact radius.
 """
@@ -15,16 +15,15 @@ import numpy as np
 
 from uavloc.scenario import Scenario
 
-Row = tuple[Any, ...]
-N, R_REL, R_EX, ERR, COV, X, Y = 2, 3, 4, 5, 6, 8, 9
+SeedRow = dict[str, Any]  # one row of seeds.csv: column -> value
 
 
-def _series(rows: Sequence[Row], scheme: str, col: int) -> dict[int, dict[int, float]]:
+def _series(rows: Sequence[SeedRow], scheme: str, col: str) -> dict[int, dict[int, float]]:
     """``out[seed][n]`` of one column for one scheme."""
     out: dict[int, dict[int, float]] = {}
     for r in rows:
-        if r[0] == scheme:
-            out.setdefault(int(r[1]), {})[int(r[N])] = float(r[col])
+        if r["scheme"] == scheme:
+            out.setdefault(int(r["seed"]), {})[int(r["n"])] = float(r[col])
     return out
 
 
@@ -37,7 +36,7 @@ def _q(values: Sequence[float]) -> str:
 
 
 def straight_then_circle(
-    rows: Sequence[Row], scenario: Scenario, scheme: str = "baseline1"
+    rows: Sequence[SeedRow], scenario: Scenario, scheme: str = "baseline1"
 ) -> dict[str, list[float]]:
     """Measure, per seed, how a scheme approaches the target and what it does there.
 
@@ -48,7 +47,7 @@ def straight_then_circle(
     target = np.asarray(scenario.target_m)
     start = np.asarray(scenario.takeoff_m)
     line = (target - start) / np.hypot(*(target - start))
-    xs, ys = _series(rows, scheme, X), _series(rows, scheme, Y)
+    xs, ys = _series(rows, scheme, "x"), _series(rows, scheme, "y")
     out: dict[str, list[float]] = {
         "arrival": [],
         "deviation": [],
@@ -75,14 +74,14 @@ def straight_then_circle(
     return out
 
 
-def final_values(rows: Sequence[Row], scheme: str, col: int) -> list[float]:
+def final_values(rows: Sequence[SeedRow], scheme: str, col: str) -> list[float]:
     """The value of a column at the last waypoint, per seed."""
     series = _series(rows, scheme, col)
     return [s[max(s)] for _, s in sorted(series.items())]
 
 
 def stall_and_decay(
-    rows: Sequence[Row], scheme: str, col: int, stall: tuple[int, int], fall: tuple[int, int]
+    rows: Sequence[SeedRow], scheme: str, col: str, stall: tuple[int, int], fall: tuple[int, int]
 ) -> dict[str, list[float]]:
     """Per seed: the ratio ``R_stall1 / R_stall0`` and the per-waypoint decay factor over ``fall``.
 
@@ -98,7 +97,7 @@ def stall_and_decay(
     return out
 
 
-def steepest_drop(rows: Sequence[Row], scheme: str, col: int, width: int = 4) -> dict[str, list[float]]:
+def steepest_drop(rows: Sequence[SeedRow], scheme: str, col: str, width: int = 4) -> dict[str, list[float]]:
     """Per seed: where the ``width``-waypoint window of fastest decay starts, and its factor per waypoint."""
     out: dict[str, list[float]] = {"start": [], "decay_per_wp": []}
     for s in _series(rows, scheme, col).values():
@@ -112,21 +111,21 @@ def steepest_drop(rows: Sequence[Row], scheme: str, col: int, width: int = 4) ->
     return out
 
 
-def error_vs_radius(rows: Sequence[Row], scheme: str, n_from: int) -> dict[str, list[float]]:
+def error_vs_radius(rows: Sequence[SeedRow], scheme: str, n_from: int) -> dict[str, list[float]]:
     """Per seed and waypoint ``n >= n_from``: the estimate error, and its ratio to both radii."""
     out: dict[str, list[float]] = {"err": [], "err_over_relaxed": [], "err_over_exact": []}
     for r in rows:
-        if r[0] == scheme and r[N] >= n_from:
-            out["err"].append(float(r[ERR]))
-            out["err_over_relaxed"].append(float(r[ERR]) / float(r[R_REL]))
-            if np.isfinite(r[R_EX]) and r[R_EX] > 0:
-                out["err_over_exact"].append(float(r[ERR]) / float(r[R_EX]))
+        if r["scheme"] == scheme and r["n"] >= n_from:
+            out["err"].append(float(r["err"]))
+            out["err_over_relaxed"].append(float(r["err"]) / float(r["R_relaxed"]))
+            if np.isfinite(r["R_exact"]) and r["R_exact"] > 0:
+                out["err_over_exact"].append(float(r["err"]) / float(r["R_exact"]))
     return out
 
 
-def claims_markdown(rows: Sequence[Row], scenario: Scenario, seeds: Sequence[int]) -> str:
+def claims_markdown(rows: Sequence[SeedRow], scenario: Scenario, seeds: Sequence[int]) -> str:
     """The four claims of Sec. V against the measurements, as Markdown (medians and [q25, q75])."""
-    schemes = list(dict.fromkeys(r[0] for r in rows))
+    schemes = list(dict.fromkeys(r["scheme"] for r in rows))
     lines = [
         f"# Sec. V claims over {len(seeds)} seeds ({seeds[0]}..{seeds[-1]})",
         "",
@@ -158,8 +157,8 @@ def claims_markdown(rows: Sequence[Row], scenario: Scenario, seeds: Sequence[int
     ]
     finals = {}
     for s in schemes:
-        rel, ex, err = (final_values(rows, s, c) for c in (R_REL, R_EX, ERR))
-        cov = final_values(rows, s, COV)
+        rel, ex, err = (final_values(rows, s, c) for c in ("R_relaxed", "R_exact", "err"))
+        cov = final_values(rows, s, "covered")
         finals[s] = (rel, ex)
         lines.append(f"| {s} | {_q(rel)} | {_q(ex)} | {_q(err)} | {np.mean(cov):.2f} |")
     online = [s for s in ("alg1", "alg2", "baseline2") if s in schemes]
@@ -181,7 +180,7 @@ def claims_markdown(rows: Sequence[Row], scenario: Scenario, seeds: Sequence[int
             "|---|---|---|---|",
         ]
         for s, fall in (("alg2", (4, 12)), ("alg1", (0, 10))):
-            for label, col in (("relaxed", R_REL), ("exact", R_EX)):
+            for label, col in (("relaxed", "R_relaxed"), ("exact", "R_exact")):
                 m = stall_and_decay(rows, s, col, (0, 4), fall)
                 lines.append(
                     f"| {s} (decay over n = {fall[0]}..{fall[1]}) | {label} | {_q(m['stall_ratio'])} | "
@@ -196,7 +195,7 @@ def claims_markdown(rows: Sequence[Row], scenario: Scenario, seeds: Sequence[int
             "|---|---|---|---|",
         ]
         for s in schemes:
-            for label, col in (("relaxed", R_REL), ("exact", R_EX)):
+            for label, col in (("relaxed", "R_relaxed"), ("exact", "R_exact")):
                 m = steepest_drop(rows, s, col)
                 lines.append(f"| {s} | {label} | {_q(m['start'])} | {_q(m['decay_per_wp'])} |")
     lines += [

@@ -23,7 +23,7 @@ from typing import Any
 
 from uavloc.errors import ConfigError, ScenarioError
 from uavloc.mission import MissionSettings
-from uavloc.planners import PLANNERS, Planner, make_planner
+from uavloc.planners import Planner, make_planner, planner_class
 from uavloc.scenario import Scenario
 from uavloc.settings import check_fields, read_toml
 
@@ -51,8 +51,10 @@ class RunConfig:
 
 def _settings_of(name: str, table: dict[str, Any]) -> dict[str, Any]:
     """Validate one ``[planners.NAME]`` table by building the planner with it."""
-    if name not in PLANNERS:
-        raise ConfigError(f"[planners.{name}]: unknown planner; choose from {', '.join(PLANNERS)}")
+    try:
+        planner_class(name)
+    except ConfigError as exc:
+        raise ConfigError(f"[planners.{name}]: {exc}") from None
     if not isinstance(table, dict):
         raise ConfigError(f"[planners.{name}] must be a table of settings")
     try:

@@ -31,19 +31,11 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from uavloc.experiments.columns import EPISODE_COLUMNS, EPISODES_CSV, names
 from uavloc.experiments.store import Store
 from uavloc.scenario import Scenario
 
-EPISODE_COLUMNS = (
-    "planner",
-    "seed",
-    "target_x",
-    "target_y",
-    "final_err",
-    "final_R_relaxed",
-    "final_R_exact",
-    "covered",
-)
+CSV_COLUMNS: tuple[str, ...] = names(EPISODE_COLUMNS, EPISODES_CSV)
 METRICS = ("err", "err_relaxed", "err_exact", "err_ml", "R_relaxed", "R_exact")
 METRIC_LABELS = {
     "err": "error of p_proj (m)",
@@ -145,7 +137,7 @@ def build_report(db: Path, out: Path, accuracy_m: float = 1.0, seed: int = 0) ->
 def _write_report(
     db: Path, out: Path, eps: list[dict[str, Any]], wrows: list[tuple[Any, ...]], accuracy_m: float, seed: int
 ) -> dict[str, Any]:
-    from uavloc.plots import report_figures
+    from uavloc.experiments.plots import report_figures
 
     rng = np.random.default_rng(seed)
     fam_of = {e["id"]: _family(e["params"]) for e in eps}
@@ -155,21 +147,9 @@ def _write_report(
     # episodes.csv: the contract's columns, sorted by planner, target, seed
     with (out / "episodes.csv").open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
-        w.writerow(EPISODE_COLUMNS)
+        w.writerow(CSV_COLUMNS)
         for e in sorted(eps, key=lambda e: (e["planner"], e["target_x"], e["target_y"], e["seed"])):
-            w.writerow(
-                [
-                    e["planner"],
-                    e["seed"],
-                    repr(e["target_x"]),
-                    repr(e["target_y"]),
-                    *(
-                        repr(e[c]) if e[c] is not None else "nan"
-                        for c in ("final_err", "final_R_relaxed", "final_R_exact")
-                    ),
-                    e["covered"],
-                ]
-            )
+            w.writerow([_cell(e[c]) for c in CSV_COLUMNS])
 
     # Gather per (planner, family, n)
     col = {name: i + 3 for i, name in enumerate(METRICS)}
@@ -258,6 +238,13 @@ def _write_report(
     md = _markdown(db, eps, groups, labels, stat_table, coverage_rows, acc_rows, timing, accuracy_m, figures)
     (out / "report.md").write_text(md, encoding="utf-8")
     return {"episodes": len(eps), "groups": len(groups), "files": sorted(p.name for p in out.iterdir())}
+
+
+def _cell(value: Any) -> Any:
+    """An ``episodes.csv`` cell: floats round-trip exactly, a missing number (NULL) is ``nan``."""
+    if value is None:
+        return "nan"
+    return repr(value) if isinstance(value, float) else value
 
 
 def _fmt(x: float) -> str:

@@ -30,29 +30,16 @@ from typing import Any
 
 import numpy as np
 
-from uavloc.experiments.claims import claims_markdown
+from uavloc.experiments.claims import SeedRow, claims_markdown
+from uavloc.experiments.columns import SEEDS_CSV, WAYPOINT_COLUMNS, WAYPOINTS_CSV, names
 from uavloc.experiments.config import RunConfig
 from uavloc.experiments.outdir import output_dir
 from uavloc.experiments.parallel import imap_unordered
 from uavloc.mission import MissionResult, WaypointRecord, fly
 
 SCHEMES: tuple[str, ...] = ("baseline1", "alg1", "alg2", "baseline2")
-CSV_COLUMNS: tuple[str, ...] = (
-    "scheme",
-    "n",
-    "x",
-    "y",
-    "inner",
-    "outer",
-    "R_relaxed",
-    "R_exact",
-    "est_x",
-    "est_y",
-    "err",
-    "covered",
-    "status",
-    "solve_ms",
-)
+CSV_COLUMNS: tuple[str, ...] = names(WAYPOINT_COLUMNS, WAYPOINTS_CSV)
+SEED_COLUMNS: tuple[str, ...] = names(WAYPOINT_COLUMNS, SEEDS_CSV)
 OUTPUTS: tuple[str, ...] = (
     "waypoints.csv",
     "summary.json",
@@ -63,32 +50,18 @@ OUTPUTS: tuple[str, ...] = (
     "fig5_seeds.png",
     "claims.md",
 )
-SEED_COLUMNS: tuple[str, ...] = (
-    "scheme",
-    "seed",
-    "n",
-    "R_relaxed",
-    "R_exact",
-    "err",
-    "covered",
-    "solve_ms",
-    "x",
-    "y",
-)
+
+
+def _cell(value: Any) -> Any:
+    """A CSV cell: floats as ``repr`` so that they read back exactly, booleans as 0/1."""
+    if isinstance(value, bool | np.bool_):
+        return int(value)
+    return repr(value) if isinstance(value, float) else value
 
 
 def csv_row(rec: WaypointRecord) -> list[Any]:
-    """One ``waypoints.csv`` row; floats as ``repr`` so that they read back exactly."""
-    out: list[Any] = []
-    for col in CSV_COLUMNS:
-        v = getattr(rec, col)
-        if col == "covered":
-            out.append(int(v))
-        elif isinstance(v, float):
-            out.append(repr(v))
-        else:
-            out.append(v)
-    return out
+    """One ``waypoints.csv`` row."""
+    return [_cell(getattr(rec, col)) for col in CSV_COLUMNS]
 
 
 def write_waypoints_csv(results: Sequence[MissionResult], path: Path) -> None:
@@ -121,8 +94,8 @@ class _Task:
     seed: int
 
 
-def _fly_task(task: _Task) -> list[tuple[Any, ...]]:
-    """Worker: fly one scheme on one seed; return its per-waypoint values."""
+def _fly_task(task: _Task) -> list[SeedRow]:
+    """Worker: fly one scheme on one seed; return its ``seeds.csv`` rows."""
     res = fly(
         task.config.scenario,
         task.config.planner(task.scheme),
@@ -130,10 +103,7 @@ def _fly_task(task: _Task) -> list[tuple[Any, ...]]:
         task.config.mission,
         scheme=task.scheme,
     )
-    return [
-        (task.scheme, task.seed, r.n, r.R_relaxed, r.R_exact, r.err, int(r.covered), r.solve_ms, r.x, r.y)
-        for r in res.records
-    ]
+    return [{c: task.seed if c == "seed" else getattr(r, c) for c in SEED_COLUMNS} for r in res.records]
 
 
 def run_seeds(
@@ -142,12 +112,12 @@ def run_seeds(
     seeds: Sequence[int],
     workers: int,
     on_done: Callable[[], None] | None = None,
-) -> list[tuple[Any, ...]]:
+) -> list[SeedRow]:
     """Fly every scheme on every seed, in worker processes if ``workers > 1``.
 
-    Returns one row per scheme, seed and waypoint, sorted in that order.
+    Returns one row (``SEED_COLUMNS`` -> value) per scheme, seed and waypoint, sorted in that order.
     """
-    rows: list[tuple[Any, ...]] = []
+    rows: list[SeedRow] = []
     for part in imap_unordered(
         _fly_task, [_Task(config, s, seed) for s in schemes for seed in seeds], workers
     ):
@@ -155,19 +125,19 @@ def run_seeds(
         if on_done:
             on_done()
     order = {s: i for i, s in enumerate(schemes)}
-    return sorted(rows, key=lambda r: (order[r[0]], r[1], r[2]))
+    return sorted(rows, key=lambda r: (order[r["scheme"]], r["seed"], r["n"]))
 
 
-def seed_statistics(rows: Sequence[tuple[Any, ...]], schemes: Sequence[str]) -> tuple[np.ndarray, dict]:
+def seed_statistics(rows: Sequence[SeedRow], schemes: Sequence[str]) -> tuple[np.ndarray, dict]:
     """Quartiles over seeds, per scheme, quantity and waypoint index."""
-    n_values = np.array(sorted({r[2] for r in rows}))
+    n_values = np.array(sorted({r["n"] for r in rows}))
     stats: dict[str, dict[str, np.ndarray]] = {}
     for scheme in schemes:
         per: dict[str, np.ndarray] = {}
-        for key, col in (("R_relaxed", 3), ("R_exact", 4), ("err", 5)):
+        for key in ("R_relaxed", "R_exact", "err"):
             q = np.full((3, len(n_values)), np.nan)
             for j, n in enumerate(n_values):
-                vals = np.array([r[col] for r in rows if r[0] == scheme and r[2] == n], dtype=float)
+                vals = np.array([r[key] for r in rows if r["scheme"] == scheme and r["n"] == n], dtype=float)
                 vals = vals[np.isfinite(vals)]
                 if vals.size:
                     q[:, j] = np.percentile(vals, [25, 50, 75])
@@ -208,7 +178,7 @@ def _write_reproduction(
 ) -> dict[str, Any]:
     """The body of :func:`reproduce`, writing into a directory of its own."""
     from uavloc import __version__
-    from uavloc.plots import errors_figure, region_figure, seeds_figure, trajectories_figure
+    from uavloc.experiments.plots import errors_figure, region_figure, seeds_figure, trajectories_figure
 
     t0 = time.perf_counter()
     results = []
@@ -240,14 +210,14 @@ def _write_reproduction(
         with (out_dir / "seeds.csv").open("w", newline="", encoding="utf-8") as fh:
             writer = csv.writer(fh)
             writer.writerow(SEED_COLUMNS)
-            writer.writerows([[repr(v) if isinstance(v, float) else v for v in row] for row in rows])
+            writer.writerows([[_cell(row[c]) for c in SEED_COLUMNS] for row in rows])
         n_values, stats = seed_statistics(rows, schemes)
         seeds_figure(n_values, stats, out_dir / "fig5_seeds.png", seeds)
-        last = {r[0]: {} for r in rows}
+        last: dict[str, dict[str, Any]] = {s: {} for s in schemes}
         for scheme in schemes:
-            finals = [r for r in rows if r[0] == scheme and r[2] == n_values[-1]]
-            for key, col in (("R_relaxed", 3), ("R_exact", 4), ("err", 5)):
-                vals = np.array([r[col] for r in finals], dtype=float)
+            finals = [r for r in rows if r["scheme"] == scheme and r["n"] == n_values[-1]]
+            for key in ("R_relaxed", "R_exact", "err"):
+                vals = np.array([r[key] for r in finals], dtype=float)
                 vals = vals[np.isfinite(vals)]
                 last[scheme][key] = dict(
                     zip(
@@ -256,7 +226,7 @@ def _write_reproduction(
                         strict=True,
                     )
                 )
-            last[scheme]["coverage"] = float(np.mean([r[6] for r in finals]))
+            last[scheme]["coverage"] = float(np.mean([r["covered"] for r in finals]))
         summary["seeds"] = {"first": seed, "count": seeds, "final": last}
         (out_dir / "claims.md").write_text(
             claims_markdown(rows, config.scenario, seed_list), encoding="utf-8"

@@ -26,8 +26,12 @@ from pathlib import Path
 from typing import Any
 
 from uavloc.errors import ConfigError
+from uavloc.experiments.columns import EPISODE_COLUMNS, STORE, WAYPOINT_COLUMNS, names, sql_columns
 
-SCHEMA = """
+WAYPOINT_FIELDS: tuple[str, ...] = names(WAYPOINT_COLUMNS, STORE)
+EPISODE_FIELDS: tuple[str, ...] = names(EPISODE_COLUMNS, STORE)
+
+SCHEMA = f"""
 CREATE TABLE IF NOT EXISTS runs (
     id INTEGER PRIMARY KEY, started_at TEXT NOT NULL, version TEXT NOT NULL, config TEXT NOT NULL,
     finished_at TEXT, wall_s REAL, written INTEGER, interrupted INTEGER);
@@ -35,70 +39,13 @@ CREATE TABLE IF NOT EXISTS scenarios (digest TEXT PRIMARY KEY, params TEXT NOT N
 CREATE TABLE IF NOT EXISTS configs (digest TEXT PRIMARY KEY, planner TEXT NOT NULL, settings TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS episodes (
     id INTEGER PRIMARY KEY,
-    scenario TEXT NOT NULL REFERENCES scenarios(digest),
-    planner TEXT NOT NULL,
-    config TEXT NOT NULL REFERENCES configs(digest),
-    root_seed INTEGER NOT NULL,
-    seed INTEGER NOT NULL,
-    target_x REAL NOT NULL,
-    target_y REAL NOT NULL,
-    final_err REAL,
-    final_R_relaxed REAL,
-    final_R_exact REAL,
-    covered INTEGER NOT NULL,
-    fallbacks INTEGER NOT NULL,
-    wall_s REAL NOT NULL,
-    version TEXT NOT NULL,
-    finished_at TEXT NOT NULL,
+    {sql_columns(EPISODE_COLUMNS)},
     UNIQUE (scenario, planner, config, root_seed, seed));
 CREATE TABLE IF NOT EXISTS waypoints (
     episode INTEGER NOT NULL REFERENCES episodes(id),
-    n INTEGER NOT NULL,
-    x REAL, y REAL, inner REAL, outer REAL,
-    R_relaxed REAL, R_exact REAL,
-    est_x REAL, est_y REAL, err REAL,
-    err_relaxed REAL, err_exact REAL, err_ml REAL,
-    covered INTEGER, empty INTEGER, status TEXT, iterations INTEGER, solve_ms REAL,
+    {sql_columns(WAYPOINT_COLUMNS)},
     PRIMARY KEY (episode, n));
 """
-
-WAYPOINT_COLUMNS: tuple[str, ...] = (
-    "n",
-    "x",
-    "y",
-    "inner",
-    "outer",
-    "R_relaxed",
-    "R_exact",
-    "est_x",
-    "est_y",
-    "err",
-    "err_relaxed",
-    "err_exact",
-    "err_ml",
-    "covered",
-    "empty",
-    "status",
-    "iterations",
-    "solve_ms",
-)
-EPISODE_COLUMNS: tuple[str, ...] = (
-    "scenario",
-    "planner",
-    "config",
-    "root_seed",
-    "seed",
-    "target_x",
-    "target_y",
-    "final_err",
-    "final_R_relaxed",
-    "final_R_exact",
-    "covered",
-    "fallbacks",
-    "wall_s",
-    "version",
-    "finished_at",
-)
 EpisodeKey = tuple[str, str, str, int, int]  # scenario digest, planner, config digest, root seed, seed
 
 
@@ -110,8 +57,8 @@ class EpisodeResult:
     scenario_params: dict[str, Any]
     settings: dict[str, Any]
     target: tuple[float, float]
-    final: dict[str, Any]
-    waypoints: list[tuple[Any, ...]]  # in WAYPOINT_COLUMNS order
+    final: dict[str, Any]  # final_err, final_R_relaxed, final_R_exact, covered, fallbacks
+    waypoints: list[tuple[Any, ...]]  # in WAYPOINT_FIELDS order
     wall_s: float
 
 
@@ -206,7 +153,20 @@ class Store:
     def write(self, result: EpisodeResult, version: str) -> bool:
         """Store one finished episode in one transaction; return False if its key was already there."""
         scenario, planner, config, root_seed, seed = result.key
-        fin = result.final
+        row = {
+            "scenario": scenario,
+            "planner": planner,
+            "config": config,
+            "root_seed": root_seed,
+            "seed": seed,
+            "target_x": result.target[0],
+            "target_y": result.target[1],
+            **result.final,
+            "wall_s": result.wall_s,
+            "version": version,
+            "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        }
+        values = tuple(_null(row[name]) for name in EPISODE_FIELDS)
         try:
             with self.conn:
                 self.conn.execute(
@@ -217,31 +177,14 @@ class Store:
                     "INSERT OR IGNORE INTO configs VALUES (?, ?, ?)",
                     (config, planner, json.dumps(result.settings, sort_keys=True)),
                 )
-                values = (
-                    scenario,
-                    planner,
-                    config,
-                    root_seed,
-                    seed,
-                    result.target[0],
-                    result.target[1],
-                    _null(fin["err"]),
-                    _null(fin["R_relaxed"]),
-                    _null(fin["R_exact"]),
-                    int(fin["covered"]),
-                    int(fin["fallbacks"]),
-                    result.wall_s,
-                    version,
-                    time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-                )
                 marks = ", ".join("?" * len(values))
                 cur = self.conn.execute(
-                    f"INSERT INTO episodes ({', '.join(EPISODE_COLUMNS)}) VALUES ({marks})", values
+                    f"INSERT INTO episodes ({', '.join(EPISODE_FIELDS)}) VALUES ({marks})", values
                 )
                 episode = cur.lastrowid
                 self.conn.executemany(
-                    f"INSERT INTO waypoints (episode, {', '.join(WAYPOINT_COLUMNS)}) VALUES "
-                    f"({', '.join('?' * (len(WAYPOINT_COLUMNS) + 1))})",
+                    f"INSERT INTO waypoints (episode, {', '.join(WAYPOINT_FIELDS)}) VALUES "
+                    f"({', '.join('?' * (len(WAYPOINT_FIELDS) + 1))})",
                     [(episode, *(_null(v) for v in row)) for row in result.waypoints],
                 )
         except sqlite3.IntegrityError:
@@ -255,23 +198,7 @@ class Store:
 
     def episodes(self) -> list[dict[str, Any]]:
         """Every episode with its scenario parameters, sorted by planner, target and seed."""
-        keys = (
-            "id",
-            "planner",
-            "seed",
-            "root_seed",
-            "target_x",
-            "target_y",
-            "final_err",
-            "final_R_relaxed",
-            "final_R_exact",
-            "covered",
-            "fallbacks",
-            "wall_s",
-            "params",
-            "scenario",
-            "config",
-        )
+        keys = ("id", *EPISODE_FIELDS, "params")
         cols = ", ".join(f"s.{k}" if k == "params" else f"e.{k}" for k in keys)
         rows = self.conn.execute(
             f"SELECT {cols} FROM episodes e JOIN scenarios s ON s.digest = e.scenario"
@@ -284,7 +211,7 @@ class Store:
             out.append(item)
         return out
 
-    def waypoint_rows(self, columns: Iterable[str] = WAYPOINT_COLUMNS) -> list[tuple[Any, ...]]:
+    def waypoint_rows(self, columns: Iterable[str] = WAYPOINT_FIELDS) -> list[tuple[Any, ...]]:
         """``(episode, planner, *columns)`` of every waypoint, sorted by episode and n."""
         cols = ", ".join(f"w.{c}" for c in columns)
         return list(

@@ -38,9 +38,9 @@ import numpy as np
 from uavloc.errors import ConfigError, ScenarioError
 from uavloc.experiments.config import RunConfig, parse_config
 from uavloc.experiments.parallel import imap_unordered
-from uavloc.experiments.store import WAYPOINT_COLUMNS, EpisodeKey, EpisodeResult, Store
+from uavloc.experiments.store import WAYPOINT_FIELDS, EpisodeKey, EpisodeResult, Store
 from uavloc.mission import MissionSettings, fly
-from uavloc.planners import PLANNERS, make_planner
+from uavloc.planners import BUILTIN_PLANNERS, make_planner, planner_class
 from uavloc.runtime import single_threaded_blas
 from uavloc.scenario import Scenario
 
@@ -52,7 +52,7 @@ class SweepSpec:
     Attributes
     ----------
     planners : tuple of str
-        Planner names.
+        Planner names (built-ins or plugins); every built-in planner by default.
     targets : int or tuple of (float, float)
         Number of random targets (uniform in the area, from the root seed) or explicit targets.
     seeds : int
@@ -63,16 +63,15 @@ class SweepSpec:
         Scenario field -> list of values; every combination is a scenario (times every target).
     """
 
-    planners: tuple[str, ...] = tuple(PLANNERS)
+    planners: tuple[str, ...] = tuple(BUILTIN_PLANNERS)
     targets: int | tuple[tuple[float, float], ...] = 50
     seeds: int = 4
     seed: int = 1
     grid: dict[str, tuple[Any, ...]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        unknown = [p for p in self.planners if p not in PLANNERS]
-        if unknown:
-            raise ConfigError(f"unknown planner {unknown[0]!r}; choose from {', '.join(PLANNERS)}")
+        for name in self.planners:
+            planner_class(name)  # a one-line ConfigError for an unknown planner or a broken plugin
         if not self.planners:
             raise ConfigError("a sweep needs at least one planner")
         if isinstance(self.targets, int) and self.targets < 1:
@@ -226,12 +225,12 @@ def run_episode(episode: Episode) -> EpisodeResult:
     planner = make_planner(episode.planner, **episode.settings)
     res = fly(episode.scenario, planner, episode.seed_sequence(), episode.mission, scheme=episode.planner)
     # Booleans are stored as SQLite integers; every column is a field of the record.
-    rows = [tuple(getattr(r, c) for c in WAYPOINT_COLUMNS) for r in res.records]
+    rows = [tuple(getattr(r, c) for c in WAYPOINT_FIELDS) for r in res.records]
     last = res.final
     final = {
-        "err": last.err,
-        "R_relaxed": last.R_relaxed,
-        "R_exact": last.R_exact,
+        "final_err": last.err,
+        "final_R_relaxed": last.R_relaxed,
+        "final_R_exact": last.R_exact,
         "covered": last.covered,
         "fallbacks": sum(r.status.startswith("fallback") for r in res.records),
     }

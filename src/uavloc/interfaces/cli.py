@@ -80,6 +80,10 @@ def reproduce(
     ] = None,
     seeds: Annotated[int, typer.Option(help="Also fly seeds seed..seed+SEEDS-1 for medians and spread.")] = 1,
     workers: Annotated[int, typer.Option(help="Worker processes for --seeds (default: all cores).")] = 0,
+    schemes: Annotated[
+        str | None,
+        typer.Option(help="Comma-separated planners to fly (default: the paper's four; plugins by name)."),
+    ] = None,
 ) -> None:
     """The paper's Sec. V simulation: Baseline 1, Algorithm 1, Algorithm 2, Baseline 2 on one seed."""
     import os
@@ -89,6 +93,7 @@ def reproduce(
     from uavloc.experiments.config import load_config
     from uavloc.experiments.reproduce import SCHEMES
     from uavloc.experiments.reproduce import reproduce as run
+    from uavloc.planners import planner_class
 
     if seeds < 1:
         raise ConfigError(f"--seeds must be >= 1, got {seeds}")
@@ -96,9 +101,14 @@ def reproduce(
         raise ConfigError(f"--workers must be >= 0, got {workers}")
     _check_seed("--seed", seed)
     _check_seed("--seed + --seeds", seed + seeds - 1)
+    names = SCHEMES if schemes is None else tuple(s.strip() for s in schemes.split(",") if s.strip())
+    if not names:
+        raise ConfigError("--schemes needs at least one planner name")
+    for name in names:
+        planner_class(name)
     cfg = load_config(config)
     out_dir = _out_dir(out)
-    total = len(SCHEMES) * cfg.scenario.num_annuli + (len(SCHEMES) * seeds if seeds > 1 else 0)
+    total = len(names) * cfg.scenario.num_annuli + (len(names) * seeds if seeds > 1 else 0)
     t0 = time.perf_counter()
     from uavloc.interfaces.progress import progress_bar
 
@@ -111,6 +121,7 @@ def reproduce(
                 seed=seed,
                 seeds=seeds,
                 workers=workers or os.cpu_count() or 1,
+                schemes=names,
                 progress=lambda k: bar.advance(task, k),
             )
     except KeyboardInterrupt:

@@ -1,13 +1,13 @@
-"""Planners: the paper's four schemes and peers, behind one interface (:class:`Planner`).
+"""Planners: the paper's four schemes and peers, behind one contract (:class:`Planner`).
 
-``PLANNERS`` maps each scheme's name to its class; :func:`make_planner` builds one by name.
+:func:`make_planner` builds one by name, from the built-ins (:data:`BUILTIN_PLANNERS`) or from a
+plugin registered under the entry-point group ``uavloc.planners``.
 """
 
 from __future__ import annotations
 
-from uavloc.errors import ConfigError
 from uavloc.planners.aco import ACOSettings, Algorithm1, Baseline1
-from uavloc.planners.base import Observation, Plan, Planner, RegionSummary, infeasibility, project_to_step_set
+from uavloc.planners.base import NoSettings, Observation, Plan, Planner
 from uavloc.planners.peers import (
     CRBPlanner,
     CRBSettings,
@@ -16,40 +16,12 @@ from uavloc.planners.peers import (
     OrbitPlanner,
     OrbitSettings,
 )
+from uavloc.planners.registry import BUILTIN_PLANNERS, make_planner, planner_class, planner_names
 from uavloc.planners.sca import Algorithm2, Baseline2, SCASettings
-from uavloc.settings import check_fields
-
-PLANNERS: dict[str, type[Planner]] = {
-    "baseline1": Baseline1,
-    "alg1": Algorithm1,
-    "alg2": Algorithm2,
-    "baseline2": Baseline2,
-    "crb": CRBPlanner,
-    "orbit": OrbitPlanner,
-    "lawnmower": LawnmowerPlanner,
-}
-
-
-def make_planner(name: str, **settings: object) -> Planner:
-    """Build the planner called ``name``; ``settings`` are fields of its settings class.
-
-    Raises :class:`ConfigError` naming an unknown planner or setting.
-    """
-    try:
-        cls = PLANNERS[name]
-    except KeyError:
-        raise ConfigError(f"unknown planner {name!r}; choose from {', '.join(PLANNERS)}") from None
-    settings_class = getattr(cls, "settings_class", None)
-    if settings_class is None:
-        if settings:
-            raise ConfigError(f"planner {name!r} has no settings, got {', '.join(settings)}")
-        return cls()
-    check_fields(settings_class, settings, f"planner {name!r}")
-    return cls(settings_class(**settings))
-
+from uavloc.planners.stepset import infeasibility, project_to_step_set, toward
 
 __all__ = [
-    "PLANNERS",
+    "BUILTIN_PLANNERS",
     "ACOSettings",
     "Algorithm1",
     "Algorithm2",
@@ -59,14 +31,17 @@ __all__ = [
     "CRBSettings",
     "LawnmowerPlanner",
     "LawnmowerSettings",
+    "NoSettings",
     "Observation",
     "OrbitPlanner",
     "OrbitSettings",
     "Plan",
     "Planner",
-    "RegionSummary",
     "SCASettings",
     "infeasibility",
     "make_planner",
+    "planner_class",
+    "planner_names",
     "project_to_step_set",
+    "toward",
 ]

@@ -2,11 +2,11 @@
 
 Both minimize the dual (17) of the relaxed problem over the dual weights and the waypoints. The
 new waypoints' outer radii are predicted around a position ``p`` (the true target for P3, the
-estimate ``p_proj`` for P4) by (22), ``O = d + eta d^2`` with ``d`` the ground distance
-(``outer_model="paper"``). The model-consistent option (``"model"``) uses
-``O^2 = d^2 + 2 c D^3 + c^2 D^4``, with ``D = sqrt(h^2 + d^2)`` the slant range and
-``c = t eta / sqrt(M)``. Both make the new annuli's term of the dual,
-``phi (O^2 - |u|^2) = phi (|p|^2 - 2 u.p) + phi (a D^3 + b D^4)``, convex in ``u``.
+estimate ``p_proj`` for P4) by :class:`~uavloc.sensing.OuterRadiusModel`: (22),
+``O = d + eta d^2`` with ``d`` the ground distance (``outer_model="paper"``), or the range
+model's prediction (``"model"``). Both have the form ``O^2 = d^2 + a D^3 + b D^4``, which makes the
+new annuli's term of the dual, ``phi (O^2 - |u|^2) = phi (|p|^2 - 2 u.p) + phi (a D^3 + b D^4)``,
+convex in ``u``.
 
 With ``z = phi u``, ACO alternates two convex blocks: the weights for fixed waypoints, then the
 waypoints for fixed weights. Two formulations are offered:
@@ -16,8 +16,8 @@ waypoints for fixed weights. Two formulations are offered:
   program in ``(z, phi, omega, t)`` with power cones for the perspective terms
   ``|z - phi p|^3 / phi^2`` and ``|z - phi p|^4 / phi^3`` (0 at ``phi = 0``). Block 2 is
   ``min c1 sum |z_n - phi_n u_n|^2`` over ``U``: one waypoint moves to ``P_U(z_n / phi_n)``.
-  Large penalties make block 2 move ``u`` by about ``gradient / (2 c1 phi)`` per iteration,
-  which is the bad conditioning MATH-NOTES warns of.
+  Large penalties make block 2 move ``u`` by about ``gradient / (2 c1 phi)`` per iteration:
+  the penalty method is badly conditioned (``docs/decisions.md``).
 * ``formulation="direct"``: the limit ``c1, c2 -> inf``, with the coupling imposed exactly.
   Block 1 is the dual (17) of the predicted region, solved exactly by the fast path. Block 2
   minimizes ``|sum_k (phi_k - omega_k) u_k|^2 + sum_n phi_n f(u_n)`` over ``U``, plus a
@@ -33,7 +33,6 @@ Algorithm 1 starts each step from one step toward the estimate.
 from __future__ import annotations
 
 import contextlib
-import math
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
@@ -42,9 +41,11 @@ from cvxpy.error import SolverError
 from numpy.typing import NDArray
 
 from uavloc.errors import ConfigError
-from uavloc.planners.base import Observation, Plan, Planner, project_to_step_set, toward
+from uavloc.planners.base import Observation, Plan, Planner
+from uavloc.planners.stepset import project_to_step_set, toward
 from uavloc.region import ConfidenceRegion, relaxed_fast
 from uavloc.scenario import Scenario
+from uavloc.sensing import OUTER_MODELS, OuterModelName, OuterRadiusModel
 
 FloatArray = NDArray[np.float64]
 
@@ -77,48 +78,17 @@ class ACOSettings:
     max_iter: int = 50
     rtol: float = 1e-6
     tol_m: float = 1e-2
-    outer_model: Literal["paper", "model"] = "paper"
+    outer_model: OuterModelName = "paper"
 
     def __post_init__(self) -> None:
         if self.formulation not in ("penalty", "direct"):
             raise ConfigError(f"formulation = {self.formulation!r} must be 'penalty' or 'direct'")
-        if self.outer_model not in ("paper", "model"):
-            raise ConfigError(f"outer_model = {self.outer_model!r} must be 'paper' or 'model'")
+        if self.outer_model not in OUTER_MODELS:
+            raise ConfigError(f"outer_model = {self.outer_model!r} must be one of {', '.join(OUTER_MODELS)}")
         if not (self.c1 > 0 and self.c2 > 0):
             raise ConfigError(f"penalties c1 = {self.c1}, c2 = {self.c2} must be > 0")
         if self.max_iter < 1 or self.rtol < 0 or self.tol_m <= 0:
             raise ConfigError("max_iter must be >= 1, rtol >= 0 and tol_m > 0")
-
-
-@dataclass(frozen=True)
-class _Prediction:
-    """Coefficients of the predicted term ``a D^3 + b D^4`` in scaled units, and ``D``'s height.
-
-    ``D = |u - p|`` (paper) or ``sqrt(|u - p|^2 + height^2)`` (model), lengths in step units.
-    """
-
-    a: float
-    b: float
-    height: float
-
-    @classmethod
-    def of(cls, scenario: Scenario, model: str) -> _Prediction:
-        s = scenario.step_m
-        if model == "paper":
-            eta = scenario.eta_per_m * s
-            return cls(2.0 * eta, eta * eta, 0.0)
-        c = scenario.t_quantile * scenario.eta_per_m * s / math.sqrt(scenario.samples_per_waypoint)
-        return cls(2.0 * c, c * c, scenario.altitude_m / s)
-
-    def outer(self, dist: FloatArray) -> FloatArray:
-        """Predicted outer radius (scaled) at ground distance ``dist`` (scaled) from ``p``."""
-        big_d = np.sqrt(dist * dist + self.height**2)
-        return np.sqrt(dist * dist + self.a * big_d**3 + self.b * big_d**4)
-
-    def cost(self, dist: FloatArray) -> FloatArray:
-        """``a D^3 + b D^4``: the predicted ``O^2 - d^2``."""
-        big_d = np.sqrt(dist * dist + self.height**2)
-        return self.a * big_d**3 + self.b * big_d**4
 
 
 @dataclass(frozen=True)
@@ -146,7 +116,7 @@ def _known_terms(region: ConfidenceRegion, frame: _Frame, use_inner: bool) -> tu
 
 # --------------------------------------------------------------------------- direct formulation
 def _direct_weights(
-    known: ConfidenceRegion, new_u: FloatArray, pred: _Prediction, frame: _Frame, use_inner: bool
+    known: ConfidenceRegion, new_u: FloatArray, pred: OuterRadiusModel, frame: _Frame, use_inner: bool
 ) -> tuple[FloatArray, FloatArray, float, float]:
     """Block 1 of the direct formulation: the exact dual (17) of the predicted region.
 
@@ -155,7 +125,9 @@ def _direct_weights(
     """
     dist = np.hypot(*frame.to(new_u).T)
     inner = known.inner_m if use_inner else np.zeros(len(known))
-    predicted = known.with_annuli(new_u, np.zeros(len(new_u)), pred.outer(np.atleast_1d(dist)) * frame.scale)
+    predicted = known.with_annuli(
+        new_u, np.zeros(len(new_u)), pred.outer_m(np.atleast_1d(dist)) * frame.scale
+    )
     predicted = ConfidenceRegion(
         predicted.centers_m, np.concatenate([inner, np.zeros(len(new_u))]), predicted.outer_m
     )
@@ -187,7 +159,7 @@ class _DirectWaypointStep:
     chained step disks and the area. ``v`` collects the known annuli; compiled once per shape.
     """
 
-    def __init__(self, m: int, pred: _Prediction) -> None:
+    def __init__(self, m: int, pred: OuterRadiusModel) -> None:
         import cvxpy as cp
 
         self.u = cp.Variable((m, 2))
@@ -199,8 +171,8 @@ class _DirectWaypointStep:
         self.hi = cp.Parameter(2)
         self.eps = cp.Parameter(nonneg=True)
         big_d = (
-            cp.norm(cp.hstack([self.u, np.full((m, 1), pred.height)]), 2, axis=1)
-            if pred.height
+            cp.norm(cp.hstack([self.u, np.full((m, 1), pred.height_m)]), 2, axis=1)
+            if pred.height_m
             else cp.norm(self.u, 2, axis=1)
         )
         cost = cp.sum_squares(self.v + self.phi @ self.u)
@@ -247,7 +219,7 @@ class _PenaltyWeightStep:
         b_known: FloatArray,
         a_known: FloatArray,
         m: int,
-        pred: _Prediction,
+        pred: OuterRadiusModel,
         settings: ACOSettings,
         use_inner: bool,
     ) -> None:
@@ -278,7 +250,7 @@ class _PenaltyWeightStep:
         if not use_inner:
             cons.append(self.omega_k == 0)
         for i in range(m):
-            lifted = cp.hstack([self.z[i], pred.height * self.phi_n[i]]) if pred.height else self.z[i]
+            lifted = cp.hstack([self.z[i], pred.height_m * self.phi_n[i]]) if pred.height_m else self.z[i]
             cons += [
                 cp.norm(lifted) <= r[i],
                 cp.PowCone3D(tau3[i], self.phi_n[i], r[i], 1.0 / 3.0),
@@ -357,7 +329,7 @@ def _aco(
     Returns the waypoints (metres), the status, the iterations and the objective after each.
     """
     frame = _Frame(np.asarray(point_m, dtype=float), scenario.step_m)
-    pred = _Prediction.of(scenario, settings.outer_model)
+    pred = OuterRadiusModel.of(scenario, settings.outer_model).in_units_of(scenario.step_m)
     m = len(init_m)
     u = frame.to(init_m)
     start = frame.to(start_m)
@@ -428,9 +400,6 @@ class Algorithm1(Planner):
     settings_class: ClassVar[type] = ACOSettings
     monotone_objective: ClassVar[bool] = True
 
-    def __init__(self, settings: ACOSettings | None = None) -> None:
-        self.settings = settings or ACOSettings()
-
     def plan(self, obs: Observation) -> Plan:
         """Choose ``u_n`` (see the class docstring)."""
         sc = obs.scenario
@@ -460,9 +429,8 @@ class Baseline1(Planner):
     monotone_objective: ClassVar[bool] = True
 
     def __init__(self, settings: ACOSettings | None = None) -> None:
-        self.settings = settings or ACOSettings()
+        super().__init__(settings)
         self._path: FloatArray | None = None
-        self._info: tuple[str, int, tuple[float, ...]] = ("", 0, ())
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         """Start a mission: forget any previous plan or compiled subproblem."""
@@ -495,9 +463,7 @@ class Baseline1(Planner):
                     (),
                 )
             self._path = path
-            self._info = (status, iterations, objective)
-            status_out, iters_out, obj_out = self._info
         else:
-            status_out, iters_out, obj_out = "offline plan", 0, ()
+            status, iterations, objective = "offline plan", 0, ()
         u = project_to_step_set(self._path[obs.n - 1], obs.previous_m, sc)
-        return Plan(u, status_out, iters_out, obj_out)
+        return Plan(u, status, iterations, objective)

@@ -1,64 +1,46 @@
-"""The one planner interface, the step set U_n, and the conformance check every planner passes.
+"""The one planner contract: :class:`Planner`, what it sees (:class:`Observation`), what it returns.
 
 A planner sees what has arrived up to waypoint ``n - 1`` (an :class:`Observation`) and returns the
-next waypoint ``u_n`` in ``U_n(u_{n-1}) = {u in [0, L_x] x [0, L_y] : |u - u_{n-1}| <= V_max Delta_f}``.
-The mission measures at ``u_n`` only after the choice. Only planners with ``knows_target = True``
-(the paper's Baseline 1) may read ``scenario.target_m``; the conformance check
-(:func:`uavloc.conformance.check_planner`) verifies the others do not depend on it.
+next waypoint ``u_n`` in ``U_n(u_{n-1})`` (:mod:`uavloc.planners.stepset`). The mission measures at
+``u_n`` only after the choice. Only planners with ``knows_target = True`` (the paper's Baseline 1)
+may read ``scenario.target_m``; the conformance check (:func:`uavloc.testing.check_planner`)
+verifies that the others do not depend on it.
+
+A planner is one class with one settings dataclass::
+
+    @dataclass(frozen=True)
+    class HoverSettings:
+        pass
+
+    class Hover(Planner):
+        name = "hover"
+        settings_class = HoverSettings
+
+        def plan(self, obs):
+            return Plan(obs.previous_m, "hover")
+
+It is registered in :mod:`uavloc.planners.registry`, or, from another package, through the
+entry-point group ``uavloc.planners`` (``docs/architecture.md``).
 """
 
 from __future__ import annotations
 
-import math
 import time
 import warnings
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
+from uavloc.errors import ConfigError
 from uavloc.estimation import RangeStats
-from uavloc.region import ConfidenceRegion, RelaxedCircle
-from uavloc.region.exact import Circle
+from uavloc.planners.stepset import infeasibility
+from uavloc.region.analysis import RegionSummary
 from uavloc.scenario import Scenario
 
 FloatArray = NDArray[np.float64]
-
-#: Slack allowed on the step bound and the area when checking a waypoint, metres.
-FEASIBILITY_TOL_M = 1e-6
-
-
-@dataclass(frozen=True)
-class RegionSummary:
-    """What the mission knows about ``S_n`` after waypoint ``n``.
-
-    Attributes
-    ----------
-    region : ConfidenceRegion
-        The region of all annuli so far.
-    relaxed : RelaxedCircle
-        Its relaxed Chebyshev circle (16).
-    exact : Circle or None
-        Its exact Chebyshev circle (None if the region is empty).
-    estimate_m : numpy.ndarray, shape (2,)
-        The position estimate ``p_proj``: the relaxed centre projected onto the region (by the
-        mission's estimator), or a documented fallback when the region is empty.
-    estimate_status : str
-        How the estimate was obtained (``"projection"``, ``"sampling"``, ``"fallback: ..."``).
-    """
-
-    region: ConfidenceRegion
-    relaxed: RelaxedCircle
-    exact: Circle | None
-    estimate_m: FloatArray
-    estimate_status: str
-
-    @property
-    def empty(self) -> bool:
-        """True if the region holds no point."""
-        return self.exact is None
 
 
 @dataclass(frozen=True)
@@ -124,17 +106,36 @@ class Plan:
     solve_s: float = 0.0
 
 
+@dataclass(frozen=True)
+class NoSettings:
+    """The settings class of a planner without settings."""
+
+
 class Planner(ABC):
     """Base class of all planners: one :meth:`plan` method, optional :meth:`reset`.
 
-    Subclasses set ``name`` and, if they read the true target, ``knows_target = True``. A planner
-    holds its settings and, during a mission, its own state (an offline plan, a random stream).
+    Subclasses set ``name``, ``settings_class`` (a frozen dataclass whose fields are the
+    planner's settings, with their defaults) and, if they read the true target,
+    ``knows_target = True``. A planner holds its settings and, during a mission, its own state (an
+    offline plan, a random stream); :meth:`reset` must clear that state, which the conformance
+    check verifies by flying one instance through two missions.
     """
 
     name: ClassVar[str] = "planner"
+    settings_class: ClassVar[type] = NoSettings
     knows_target: ClassVar[bool] = False
     #: True if ``Plan.objective`` is guaranteed non-increasing (checked by the conformance test).
     monotone_objective: ClassVar[bool] = False
+
+    def __init__(self, settings: Any = None) -> None:
+        if settings is None:
+            settings = self.settings_class()
+        elif not isinstance(settings, self.settings_class):
+            raise ConfigError(
+                f"planner {self.name!r} takes {self.settings_class.__name__}, got {type(settings).__name__}"
+            )
+        self.settings = settings
+        self._rng: np.random.Generator | None = None
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         """Start a new mission (called once, before the first :meth:`plan`)."""
@@ -143,6 +144,8 @@ class Planner(ABC):
     @property
     def rng(self) -> np.random.Generator:
         """The planner's random stream for this mission (set by :meth:`reset`)."""
+        if self._rng is None:
+            raise RuntimeError(f"planner {self.name!r}: reset() was not called before plan()")
         return self._rng
 
     @abstractmethod
@@ -181,68 +184,3 @@ class Planner(ABC):
             plan.objective,
             time.perf_counter() - t0,
         )
-
-
-# --------------------------------------------------------------------------- the step set U_n
-def infeasibility(waypoint_m: ArrayLike, previous_m: ArrayLike, scenario: Scenario) -> str:
-    """Return why ``waypoint_m`` is not in ``U_n(previous_m)``, or ``""`` if it is."""
-    u = np.asarray(waypoint_m, dtype=float)
-    if u.shape != (2,) or not np.all(np.isfinite(u)):
-        return f"is not a finite point: {u!r}"
-    lx, ly = scenario.area_m
-    tol = FEASIBILITY_TOL_M
-    if not (-tol <= u[0] <= lx + tol and -tol <= u[1] <= ly + tol):
-        return f"({u[0]:.3f}, {u[1]:.3f}) is outside the area"
-    step = float(np.hypot(*(u - np.asarray(previous_m, dtype=float))))
-    if step > scenario.step_m + tol:
-        return f"is {step:.3f} m from the previous one, more than the step bound {scenario.step_m:g} m"
-    return ""
-
-
-def project_to_step_set(point_m: ArrayLike, previous_m: ArrayLike, scenario: Scenario) -> FloatArray:
-    """Return the point of ``U_n(previous_m)`` nearest to ``point_m``, exactly.
-
-    ``U_n`` is the disk of the step radius intersected with the area. The nearest point of this
-    convex set lies in its interior (the point itself), on the disk's arc, on a box edge, or at
-    a corner where they meet; the candidates of each kind are checked and the nearest feasible
-    one is returned.
-    """
-    p = np.asarray(point_m, dtype=float)
-    c = np.asarray(previous_m, dtype=float)
-    r = scenario.step_m
-    lx, ly = scenario.area_m
-    lo, hi = np.zeros(2), np.array([lx, ly])
-
-    def ok(q: FloatArray) -> bool:
-        return bool(np.all(q >= lo - 1e-9) and np.all(q <= hi + 1e-9) and np.hypot(*(q - c)) <= r + 1e-9)
-
-    cands = [np.clip(p, lo, hi)]
-    d = p - c
-    dn = float(np.hypot(*d))
-    cands.append(c + d * (r / dn) if dn > r else p.copy())
-    for axis, value in ((0, 0.0), (0, lx), (1, 0.0), (1, ly)):
-        other = 1 - axis
-        off = value - c[axis]
-        if abs(off) > r:
-            continue
-        half = math.sqrt(r * r - off * off)
-        lo_o, hi_o = max(c[other] - half, lo[other]), min(c[other] + half, hi[other])
-        if lo_o > hi_o:
-            continue
-        for t in (np.clip(p[other], lo_o, hi_o), lo_o, hi_o):
-            q = np.empty(2)
-            q[axis], q[other] = value, t
-            cands.append(q)
-    feasible = [q for q in cands if ok(q)]
-    if not feasible:  # c itself is feasible whenever the mission is; keep it as the last resort
-        return np.clip(c, lo, hi)
-    best = min(feasible, key=lambda q: float(np.hypot(*(q - p))))
-    # Clip the rounding of the arc candidates back into the set.
-    best = np.clip(best, lo, hi)
-    dist = float(np.hypot(*(best - c)))
-    return best if dist <= r else c + (best - c) * (r / dist)
-
-
-def toward(target_m: ArrayLike, previous_m: ArrayLike, scenario: Scenario) -> FloatArray:
-    """The point of ``U_n(previous_m)`` nearest to ``target_m``: one full step toward it, or onto it."""
-    return project_to_step_set(target_m, previous_m, scenario)

@@ -22,36 +22,11 @@ from numpy.typing import NDArray
 
 from uavloc.errors import ConfigError
 from uavloc.estimation import crb_with_candidates, fisher_information, ml_estimate
-from uavloc.planners.base import Observation, Plan, Planner, project_to_step_set, toward
+from uavloc.planners.base import Observation, Plan, Planner
+from uavloc.planners.stepset import project_to_step_set, step_set_grid, toward
 from uavloc.scenario import Scenario
 
 FloatArray = NDArray[np.float64]
-
-
-def step_set_grid(
-    previous_m: FloatArray,
-    scenario: Scenario,
-    rings: int,
-    angles: int,
-    radius_m: float | None = None,
-    center_m: FloatArray | None = None,
-) -> FloatArray:
-    """Polar grid points of ``U_n(previous_m)`` (and of a smaller disk around ``center_m``), inside it."""
-    r = scenario.step_m if radius_m is None else radius_m
-    c = previous_m if center_m is None else center_m
-    rad = r * np.arange(1, rings + 1) / rings
-    ang = 2 * np.pi * np.arange(angles) / angles
-    pts = c + np.stack([np.outer(rad, np.cos(ang)), np.outer(rad, np.sin(ang))], axis=-1).reshape(-1, 2)
-    pts = np.vstack([c[None, :], pts])
-    lx, ly = scenario.area_m
-    ok = (
-        (pts[:, 0] >= 0)
-        & (pts[:, 0] <= lx)
-        & (pts[:, 1] >= 0)
-        & (pts[:, 1] <= ly)
-        & (np.hypot(*(pts - previous_m).T) <= scenario.step_m)
-    )
-    return pts[ok]
 
 
 @dataclass(frozen=True)
@@ -83,9 +58,6 @@ class CRBPlanner(Planner):
 
     name: ClassVar[str] = "crb"
     settings_class: ClassVar[type] = CRBSettings
-
-    def __init__(self, settings: CRBSettings | None = None) -> None:
-        self.settings = settings or CRBSettings()
 
     def plan(self, obs: Observation) -> Plan:
         """Choose ``u_n`` (see the class docstring)."""
@@ -131,9 +103,6 @@ class OrbitPlanner(Planner):
     name: ClassVar[str] = "orbit"
     settings_class: ClassVar[type] = OrbitSettings
 
-    def __init__(self, settings: OrbitSettings | None = None) -> None:
-        self.settings = settings or OrbitSettings()
-
     def plan(self, obs: Observation) -> Plan:
         """Choose ``u_n`` (see the class docstring)."""
         sc, r = obs.scenario, self.settings.radius_m
@@ -173,7 +142,7 @@ class LawnmowerPlanner(Planner):
     settings_class: ClassVar[type] = LawnmowerSettings
 
     def __init__(self, settings: LawnmowerSettings | None = None) -> None:
-        self.settings = settings or LawnmowerSettings()
+        super().__init__(settings)
         self._path: FloatArray = np.zeros((0, 2))
         self._travelled_m = 0.0
 

@@ -2,9 +2,12 @@
 
 Sec. IV-B bounds the relaxed radius after ``u_n`` by (29), ``O_n^2 - |u_n - s_{n-1}|^2``, with
 ``s_{n-1}`` an extreme point of ``S_{n-1}`` and ``O_n`` approximated by (22) around the estimate
-``p_proj``. The objective is a difference of convex functions,
+``p_proj`` (``outer_model = "paper"``; ``"model"`` uses the range model's prediction, see
+:class:`~uavloc.sensing.OuterRadiusModel`). The objective is a difference of convex functions,
 
-    F(u) = f1(u) - f2(u),   f1(u) = (d + eta d^2)^2,  d = |u - p_proj|,   f2(u) = |u - s_{n-1}|^2,
+    F(u) = f1(u) - f2(u),   f1(u) = O(|u - p_proj|)^2,   f2(u) = |u - s_{n-1}|^2,
+
+with ``f1 = (d + eta d^2)^2`` under (22), ``d = |u - p_proj|``,
 
 and SCA linearizes ``f2`` at the current iterate and minimizes the convex remainder over
 ``U_n(u_{n-1})``. Since ``-f2`` is concave, its linearization lies above it, so each step
@@ -24,9 +27,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavloc.errors import ConfigError
-from uavloc.planners.base import Observation, Plan, Planner, RegionSummary
-from uavloc.region import extreme_point_by_sampling, farthest_point, relaxed_sdp
+from uavloc.planners.base import Observation, Plan, Planner
+from uavloc.region import RegionSummary, extreme_point_by_sampling, farthest_point, relaxed_sdp
 from uavloc.scenario import Scenario
+from uavloc.sensing import OUTER_MODELS, OuterModelName, OuterRadiusModel
 
 FloatArray = NDArray[np.float64]
 
@@ -47,6 +51,9 @@ class SCASettings:
         How the extreme point ``s_{n-1}`` is found (see the module docstring).
     samples : int
         Gaussian samples for ``extreme="sampling"``.
+    outer_model : {"paper", "model"}
+        Prediction of the new outer radius: (22) or the range model's
+        (:class:`~uavloc.sensing.OuterRadiusModel`).
     """
 
     max_iter: int = 50
@@ -54,6 +61,7 @@ class SCASettings:
     rtol: float = 1e-9
     extreme: Literal["sampling", "exact"] = "sampling"
     samples: int = 500
+    outer_model: OuterModelName = "paper"
 
     def __post_init__(self) -> None:
         if self.max_iter < 1:
@@ -64,6 +72,8 @@ class SCASettings:
             raise ConfigError(f"extreme = {self.extreme!r} must be 'sampling' or 'exact'")
         if self.samples < 1:
             raise ConfigError(f"samples = {self.samples} must be >= 1")
+        if self.outer_model not in OUTER_MODELS:
+            raise ConfigError(f"outer_model = {self.outer_model!r} must be one of {', '.join(OUTER_MODELS)}")
 
 
 def extreme_point(summary: RegionSummary, mode: str, rng: np.random.Generator, samples: int) -> FloatArray:
@@ -83,43 +93,41 @@ def extreme_point(summary: RegionSummary, mode: str, rng: np.random.Generator, s
         if res.in_region:
             return res.point_m
         center = source.center_m or center  # the fallback looks from the centre that was sampled around
-    far = farthest_point(region, center)
+    far = farthest_point(summary.arcs, center)
     assert far is not None
     return far[0]
 
 
-def sca_objective(u: FloatArray, estimate: FloatArray, extreme: FloatArray, eta: float) -> float:
-    """``F(u) = (d + eta d^2)^2 - |u - s|^2`` with ``d = |u - p_proj|``, m^2."""
+def sca_objective(u: FloatArray, estimate: FloatArray, extreme: FloatArray, model: OuterRadiusModel) -> float:
+    """``F(u) = O(|u - p_proj|)^2 - |u - s|^2``, m^2 (``(d + eta d^2)^2 - |u - s|^2`` under (22))."""
     d = float(np.hypot(*(u - estimate)))
-    return (d + eta * d * d) ** 2 - float(np.sum((u - extreme) ** 2))
+    return float(model.outer_sq_m2(d)) - float(np.sum((u - extreme) ** 2))
 
 
 class _SCAStep:
     """The convex SCA subproblem, compiled once with cvxpy Parameters and re-solved per iterate.
 
-    ``min_u (d + eta d^2)^2 - g.u`` over ``U_n``, ``d = |u - p_proj|``, ``g = grad f2(u^(i-1))``.
-    With ``v = (u - u_{n-1}) / s`` (``s`` the step length) and the objective divided by ``s^2`` it is
-    ``(|v - p'| + eta s |v - p'|^2)^2 - (g / s).v`` over the unit disk intersected with the area.
+    ``min_u f1(u) - g.u`` over ``U_n``, ``f1 = rho^2 + a D^3 + b D^4`` with ``rho = |u - p_proj|``
+    (:class:`~uavloc.sensing.OuterRadiusModel`) and ``g = grad f2(u^(i-1))``. With
+    ``v = (u - u_{n-1}) / s`` (``s`` the step length) and the objective divided by ``s^2``, the same
+    form holds in step units, over the unit disk intersected with the area.
     """
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, model: OuterRadiusModel) -> None:
         import cvxpy as cp
 
         self.scale = scenario.step_m
-        eta = scenario.eta_per_m * self.scale
+        m = model.in_units_of(self.scale)
         self.u = cp.Variable(2)
         self.p = cp.Parameter(2)  # estimate, relative to u_{n-1}
         self.g = cp.Parameter(2)
         self.lo = cp.Parameter(2)  # area corners, relative to u_{n-1}
         self.hi = cp.Parameter(2)
-        tau = cp.Variable(nonneg=True)
-        cons = [
-            tau >= cp.norm(self.u - self.p) + eta * cp.sum_squares(self.u - self.p),
-            cp.norm(self.u) <= 1.0,
-            self.u >= self.lo,
-            self.u <= self.hi,
-        ]
-        self.problem = cp.Problem(cp.Minimize(cp.square(tau) - self.g @ self.u), cons)
+        offset = self.u - self.p
+        big_d = cp.norm(cp.hstack([offset, m.height_m]), 2) if m.height_m else cp.norm(offset, 2)
+        f1 = cp.sum_squares(offset) + m.a * cp.power(big_d, 3) + m.b * cp.power(big_d, 4)
+        cons = [cp.norm(self.u) <= 1.0, self.u >= self.lo, self.u <= self.hi]
+        self.problem = cp.Problem(cp.Minimize(f1 - self.g @ self.u), cons)
 
     def solve(
         self, previous: FloatArray, estimate: FloatArray, grad: FloatArray, area: tuple[float, float]
@@ -144,26 +152,29 @@ class Algorithm2(Planner):
     monotone_objective: ClassVar[bool] = True
 
     def __init__(self, settings: SCASettings | None = None) -> None:
-        self.settings = settings or SCASettings()
+        super().__init__(settings)
         self._step: _SCAStep | None = None
+        self._model: OuterRadiusModel | None = None
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         """Start a mission: forget any previous plan or compiled subproblem."""
         super().reset(scenario, rng)
-        self._step = _SCAStep(scenario)
+        self._model = OuterRadiusModel.of(scenario, self.settings.outer_model)
+        self._step = _SCAStep(scenario, self._model)
 
     def plan(self, obs: Observation) -> Plan:
         """Choose ``u_n`` (see the class docstring)."""
         sc, st = obs.scenario, self.settings
-        assert self._step is not None, "reset() was not called"
+        assert self._step is not None and self._model is not None, "reset() was not called"
+        model = self._model
         estimate = obs.summary.estimate_m
         s = extreme_point(obs.summary, st.extreme, self.rng, st.samples)
         u = obs.previous_m.copy()  # u^(0): hover, always feasible
-        objective = [sca_objective(u, estimate, s, sc.eta_per_m)]
+        objective = [sca_objective(u, estimate, s, model)]
         status = "iteration_limit"
         for _ in range(st.max_iter):
             nxt = self._step.solve(obs.previous_m, estimate, 2.0 * (u - s), sc.area_m)  # grad f2 at u
-            val = sca_objective(nxt, estimate, s, sc.eta_per_m)
+            val = sca_objective(nxt, estimate, s, model)
             if val > objective[-1]:  # the subproblem was solved inexactly: keep the better iterate
                 status = "converged"
                 break
@@ -186,9 +197,6 @@ class Baseline2(Planner):
     name: ClassVar[str] = "baseline2"
     settings_class: ClassVar[type] = SCASettings
 
-    def __init__(self, settings: SCASettings | None = None) -> None:
-        self.settings = settings or SCASettings()
-
     def plan(self, obs: Observation) -> Plan:
         """Choose ``u_n`` (see the class docstring)."""
         sc, st = obs.scenario, self.settings
@@ -197,6 +205,7 @@ class Baseline2(Planner):
         step = sc.step_m
         moves = np.array([[0.0, 0.0], [step, 0.0], [-step, 0.0], [0.0, step], [0.0, -step]])
         cands = np.clip(obs.previous_m + moves, 0.0, np.asarray(sc.area_m))
-        values = [sca_objective(c, estimate, s, sc.eta_per_m) for c in cands]
+        model = OuterRadiusModel.of(sc, st.outer_model)
+        values = [sca_objective(c, estimate, s, model) for c in cands]
         best = int(np.argmin(values))
         return Plan(cands[best].copy(), "optimal", 0, (values[best],))

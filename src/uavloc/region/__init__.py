@@ -1,12 +1,23 @@
-"""The alpha-confidence region S_n (9) and its Chebyshev circles.
+"""The alpha-confidence region S_n (9), its Chebyshev circles and its analysis.
 
 * :class:`ConfidenceRegion`: the intersection of annuli, membership, adding an annulus;
 * :mod:`.relaxed`: the relaxed circle of the SDP (16), its dual (17) and a fast exact path;
 * :mod:`.exact`: boundary arcs, the exact Chebyshev circle, projection and farthest point;
-* :mod:`.sampling`: the paper's SDP + Gaussian-sampling recoveries (faithful variants).
+* :mod:`.sampling`: the paper's SDP + Gaussian-sampling recoveries (faithful variants);
+* :mod:`.analysis`: :func:`summarize`, everything the mission and the planners read of a region.
 """
 
-from uavloc.region.exact import Arcs, Circle, boundary_arcs, chebyshev_circle, farthest_point, project
+from uavloc.region.analysis import RegionSummary, summarize
+from uavloc.region.exact import (
+    Arcs,
+    Circle,
+    arcs_of,
+    boundary_arcs,
+    chebyshev_circle,
+    farthest_point,
+    is_empty,
+    project,
+)
 from uavloc.region.region import ConfidenceRegion
 from uavloc.region.relaxed import RelaxedCircle, relaxed_circle, relaxed_dual, relaxed_fast, relaxed_sdp
 from uavloc.region.sampling import SampledPoint, extreme_point_by_sampling, project_by_sampling
@@ -15,16 +26,20 @@ __all__ = [
     "Arcs",
     "Circle",
     "ConfidenceRegion",
+    "RegionSummary",
     "RelaxedCircle",
     "SampledPoint",
+    "arcs_of",
     "boundary_arcs",
     "chebyshev_circle",
     "extreme_point_by_sampling",
     "farthest_point",
+    "is_empty",
     "project",
     "project_by_sampling",
     "relaxed_circle",
     "relaxed_dual",
     "relaxed_fast",
     "relaxed_sdp",
+    "summarize",
 ]

@@ -25,15 +25,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uavloc.region.enclosing import add_point, minimum_enclosing_circle
-
-if TYPE_CHECKING:
-    from uavloc.region.region import ConfidenceRegion
+from uavloc.region.region import ConfidenceRegion
 
 FloatArray = NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
@@ -68,12 +65,17 @@ class Circle:
         return max(self.radius_m - self.lower_bound_m, 0.0)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Arcs:
     """The boundary arcs of a region, as parallel arrays (one entry per arc).
 
+    Every function of this module takes a region or its arcs: computing the arcs once
+    (:func:`boundary_arcs`) and passing them on saves the sweep for every later question.
+
     Attributes
     ----------
+    region : ConfidenceRegion
+        The region they bound.
     centers_m : numpy.ndarray, shape (A, 2)
         Centre of each arc's circle, metres.
     radii_m : numpy.ndarray, shape (A,)
@@ -88,6 +90,7 @@ class Arcs:
         Index of the annulus the arc's circle belongs to.
     """
 
+    region: ConfidenceRegion
     centers_m: FloatArray
     radii_m: FloatArray
     start_rad: FloatArray
@@ -97,8 +100,16 @@ class Arcs:
 
     @property
     def count(self) -> int:
-        """Number of arcs (0 if and only if the region is empty)."""
+        """Number of arcs (0 for an empty region, and for the whole plane)."""
         return len(self.radii_m)
+
+    @property
+    def empty(self) -> bool:
+        """True if no point satisfies every annulus (to the region's tolerance).
+
+        A region without a finite outer radius is never empty: it is the plane minus disks.
+        """
+        return self.count == 0 and len(self.region) > 0 and self.region.is_bounded
 
     @property
     def endpoints_m(self) -> FloatArray:
@@ -122,9 +133,22 @@ class Arcs:
         return np.mod(angles_rad - self.start_rad, TWO_PI) <= self.span_rad
 
 
-def _empty_arcs() -> Arcs:
+RegionLike = ConfidenceRegion | Arcs
+
+
+def arcs_of(region: RegionLike) -> Arcs:
+    """The boundary arcs of ``region`` (computed here unless ``region`` already is its arcs)."""
+    return region if isinstance(region, Arcs) else boundary_arcs(region)
+
+
+def is_empty(region: RegionLike) -> bool:
+    """True if no point satisfies every annulus (see :attr:`Arcs.empty`)."""
+    return arcs_of(region).empty
+
+
+def _empty_arcs(region: ConfidenceRegion) -> Arcs:
     z = np.zeros(0)
-    return Arcs(np.zeros((0, 2)), z, z, z, np.zeros(0, dtype=bool), np.zeros(0, dtype=np.intp))
+    return Arcs(region, np.zeros((0, 2)), z, z, z, np.zeros(0, dtype=bool), np.zeros(0, dtype=np.intp))
 
 
 def _unique_annuli(region: ConfidenceRegion) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.intp]]:
@@ -164,7 +188,7 @@ def boundary_arcs(region: ConfidenceRegion) -> Arcs:
     """
     tol = region.tolerance_m
     if len(region) == 0:
-        return _empty_arcs()
+        return _empty_arcs(region)
     centers, inner, outer, first_index = _unique_annuli(region)
     k = len(centers)
 
@@ -173,6 +197,7 @@ def boundary_arcs(region: ConfidenceRegion) -> Arcs:
         point = centers[smallest]
         if region.contains(point):
             return Arcs(
+                region,
                 point[None, :].copy(),
                 np.zeros(1),
                 np.zeros(1),
@@ -180,7 +205,7 @@ def boundary_arcs(region: ConfidenceRegion) -> Arcs:
                 np.ones(1, dtype=bool),
                 np.array([first_index[smallest]], dtype=np.intp),
             )
-        return _empty_arcs()
+        return _empty_arcs(region)
 
     # The circles: every finite outer circle, every inner circle of positive radius.
     has_outer = np.isfinite(outer)
@@ -204,6 +229,7 @@ def boundary_arcs(region: ConfidenceRegion) -> Arcs:
     start = np.concatenate([p[1] for p in parts])
     end = np.concatenate([p[2] for p in parts])
     return Arcs(
+        region=region,
         centers_m=circ_c[rows],
         radii_m=circ_r[rows],
         start_rad=np.mod(start, TWO_PI),
@@ -304,7 +330,7 @@ def _sweep(
     return rows[inside], start[inside], end[inside]
 
 
-def farthest_point(region: ConfidenceRegion, point_m: ArrayLike) -> tuple[FloatArray, float] | None:
+def farthest_point(region: RegionLike, point_m: ArrayLike) -> tuple[FloatArray, float] | None:
     """Return the point of ``region`` farthest from ``point_m`` and its distance (None if empty).
 
     An unbounded region gives distance ``inf`` and a NaN point.
@@ -312,9 +338,9 @@ def farthest_point(region: ConfidenceRegion, point_m: ArrayLike) -> tuple[FloatA
     Exact: on every boundary arc the candidate is the point radially opposite ``point_m`` when it
     lies on the arc, and the arc's endpoints.
     """
-    if len(region) > 0 and not region.is_bounded:
+    arcs = arcs_of(region)
+    if len(arcs.region) > 0 and not arcs.region.is_bounded:
         return np.full(2, math.nan), math.inf  # no farthest point: the region is unbounded
-    arcs = region.arcs
     if arcs.count == 0:
         return None
     p = np.asarray(point_m, dtype=float)
@@ -333,16 +359,17 @@ def farthest_point(region: ConfidenceRegion, point_m: ArrayLike) -> tuple[FloatA
     return ends[i_end].copy(), float(end_d[i_end])
 
 
-def project(region: ConfidenceRegion, point_m: ArrayLike) -> tuple[FloatArray, float] | None:
+def project(region: RegionLike, point_m: ArrayLike) -> tuple[FloatArray, float] | None:
     """Return the point of ``region`` nearest to ``point_m`` and its distance (None if empty).
 
     This is the projection ``P_S(p)`` of the paper, computed exactly: ``p`` itself if it lies in the
     region, else the nearest candidate on the boundary arcs.
     """
     p = np.asarray(point_m, dtype=float)
-    if region.contains(p):
+    base = region.region if isinstance(region, Arcs) else region
+    if base.contains(p):
         return p.copy(), 0.0
-    arcs = region.arcs
+    arcs = arcs_of(region)
     if arcs.count == 0:
         return None
     v = p - arcs.centers_m
@@ -377,7 +404,7 @@ def _witnesses(arcs: Arcs, origin: FloatArray) -> list[tuple[float, float]]:
     return [(float(x), float(y)) for x, y in pts[order]]
 
 
-def chebyshev_circle(region: ConfidenceRegion, max_iter: int = 60, rtol: float = 1e-12) -> Circle | None:
+def chebyshev_circle(region: RegionLike, max_iter: int = 60, rtol: float = 1e-12) -> Circle | None:
     """Return the exact Chebyshev (minimum enclosing) circle of ``region``, or None if empty.
 
     The exchange method stops after finitely many steps: the region lies inside every outer disk,
@@ -388,20 +415,20 @@ def chebyshev_circle(region: ConfidenceRegion, max_iter: int = 60, rtol: float =
 
     Parameters
     ----------
-    region : ConfidenceRegion
-        The region ``S_n``.
+    region : ConfidenceRegion or Arcs
+        The region ``S_n`` or its boundary arcs.
     max_iter : int
         Cap on exchange iterations (the regions of a mission need one or two).
     rtol : float
         Gap between the upper and the lower bound, relative to ``region.length_scale_m``, at which
         the exchange stops.
     """
-    if len(region) > 0 and not region.is_bounded:
+    arcs = arcs_of(region)
+    if len(arcs.region) > 0 and not arcs.region.is_bounded:
         return Circle((math.nan, math.nan), math.inf, math.inf)
-    arcs = region.arcs
     if arcs.count == 0:
         return None
-    scale = region.length_scale_m
+    scale = arcs.region.length_scale_m
     # Welzl runs in coordinates centred on the region, so its predicates round at the region's size.
     ends = arcs.endpoints_m.reshape(-1, 2)
     ox, oy = (float(v) for v in 0.5 * (ends.min(axis=0) + ends.max(axis=0)))
@@ -411,7 +438,7 @@ def chebyshev_circle(region: ConfidenceRegion, max_iter: int = 60, rtol: float =
     iterations = 0
     while iterations < max_iter:
         iterations += 1
-        far = farthest_point(region, (cx + ox, cy + oy))
+        far = farthest_point(arcs, (cx + ox, cy + oy))
         assert far is not None  # the region is not empty
         q, dist = far
         if dist < best_radius:

@@ -1,24 +1,20 @@
 """The alpha-confidence region S_n of (9): an intersection of ground annuli.
 
 ``S_n = {s : I_k <= |u_k - s| <= O_k, k = 1..K}`` with one annulus per waypoint ``u_k``. The region
-is an immutable value: adding an annulus returns a new region. Its geometry (boundary arcs,
-Chebyshev circle, projection) is computed on demand by :mod:`uavloc.region.exact` and cached on
-the instance, so a mission computes it once per waypoint however many planners read it.
+is an immutable value of plain arrays: adding an annulus returns a new region. Its geometry
+(boundary arcs, Chebyshev circle, projection) lives in :mod:`uavloc.region.exact`, and
+:mod:`uavloc.region.analysis` computes it once per region for every reader.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uavloc.errors import InputError
-
-if TYPE_CHECKING:
-    from uavloc.region.exact import Arcs, Circle
 
 FloatArray = NDArray[np.float64]
 
@@ -141,28 +137,3 @@ class ConfidenceRegion:
         dist = np.linalg.norm(p[..., None, :] - self.centers_m, axis=-1)
         gap = np.maximum(self.inner_m - dist, dist - self.outer_m)
         return np.maximum(gap.max(axis=-1), 0.0)
-
-    # ----------------------------------------------------------------- exact geometry (cached)
-    @cached_property
-    def arcs(self) -> Arcs:
-        """The circular arcs that bound the region (see :func:`uavloc.region.exact.boundary_arcs`)."""
-        from uavloc.region.exact import boundary_arcs
-
-        return boundary_arcs(self)
-
-    @property
-    def is_empty(self) -> bool:
-        """True if no point satisfies every annulus (to :attr:`tolerance_m`).
-
-        A region without a finite outer radius is never empty: it is the plane minus disks.
-        """
-        if len(self) == 0 or not self.is_bounded:
-            return False
-        return self.arcs.count == 0
-
-    @cached_property
-    def chebyshev(self) -> Circle | None:
-        """The exact minimum enclosing circle of the region, or None if it is empty."""
-        from uavloc.region.exact import chebyshev_circle
-
-        return chebyshev_circle(self)

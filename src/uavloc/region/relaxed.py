@@ -26,8 +26,10 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from itertools import combinations
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -87,9 +89,36 @@ class RelaxedCircle:
         """True if an optimal solution was found."""
         return self.status == OPTIMAL
 
+    @classmethod
+    def optimal(
+        cls,
+        center_m: FloatArray,
+        radius_m: float,
+        method: str,
+        phi: FloatArray,
+        omega: FloatArray,
+        t: float = 1.0,
+        cov_m2: FloatArray | None = None,
+        solve_s: float = 0.0,
+    ) -> RelaxedCircle:
+        """An optimal solution, from its centre (metres) and radius; ``Tr(W) = R^2 + |s|^2``."""
+        cx, cy = float(center_m[0]), float(center_m[1])
+        return cls(
+            (cx, cy),
+            radius_m,
+            OPTIMAL,
+            radius_m * radius_m + cx * cx + cy * cy,
+            phi,
+            omega,
+            t,
+            cov_m2,
+            method,
+            solve_s,
+        )
+
 
 @dataclass(frozen=True)
-class _Scaled:
+class ScaledRegion:
     """Region data in shifted, scaled coordinates ``(x - origin) / scale``.
 
     ``b = O'^2 - |u'|^2`` and ``a = I'^2 - |u'|^2`` are the constants of the constraints
@@ -107,9 +136,14 @@ class _Scaled:
     b: FloatArray
 
 
-def _scaled(
+def scale_region(
     region: ConfidenceRegion, origin: FloatArray | None = None, scale: float | None = None
-) -> _Scaled:
+) -> ScaledRegion:
+    """Return the region in coordinates ``(x - origin) / scale`` for a conic solver.
+
+    By default it is centred on the smallest outer disk (the region lies in it) and scaled by
+    its radius, so that the binding constraints are O(1).
+    """
     outer_or_inf = np.where(np.isfinite(region.outer_m), region.outer_m, np.inf)
     tightest = int(np.argmin(outer_or_inf))
     if origin is None:
@@ -129,7 +163,7 @@ def _scaled(
     inner, outer = region.inner_m / scale, region.outer_m / scale
     with np.errstate(invalid="ignore"):
         b = (outer - dist) * (outer + dist)
-    return _Scaled(origin, scale, u, inner, outer, (inner - dist) * (inner + dist), b)
+    return ScaledRegion(origin, scale, u, inner, outer, (inner - dist) * (inner + dist), b)
 
 
 def _trivial(region: ConfidenceRegion, method: str) -> RelaxedCircle | None:
@@ -220,19 +254,9 @@ def relaxed_fast(region: ConfidenceRegion, tol: float = 1e-12) -> RelaxedCircle:
     weights = np.zeros(2 * k)
     weights[active] = _active_weights(active, planes, x, g)
     phi, omega = weights[:k], weights[k:]
-    center = (x[0] * scale + float(origin[0]), x[1] * scale + float(origin[1]))
-    return RelaxedCircle(
-        center_m=center,
-        radius_m=radius,
-        status=OPTIMAL,
-        trace_w=radius * radius + center[0] ** 2 + center[1] ** 2,
-        phi=phi,
-        omega=omega,
-        t=1.0,
-        cov_m2=np.array([[0.5 * radius * radius, 0.0], [0.0, 0.5 * radius * radius]]),
-        method="fast",
-        solve_s=time.perf_counter() - t0,
-    )
+    center = np.array([x[0] * scale + float(origin[0]), x[1] * scale + float(origin[1])])
+    iso = np.array([[0.5 * radius * radius, 0.0], [0.0, 0.5 * radius * radius]])  # docs/decisions.md
+    return RelaxedCircle.optimal(center, radius, "fast", phi, omega, 1.0, iso, time.perf_counter() - t0)
 
 
 def _active_weights(
@@ -337,13 +361,36 @@ def relaxed_sdp(region: ConfidenceRegion, solver: str = "CLARABEL", refine: bool
     instead of the squared radii (~1e6 m^2) that it is a small difference of. ``cov_m2`` is the
     solver's ``W - s s^T``; the dual weights are the multipliers of the range constraints.
     """
+    return _reference(region, "sdp", _solve_sdp, solver, refine)
+
+
+def relaxed_dual(region: ConfidenceRegion, solver: str = "CLARABEL", refine: bool = True) -> RelaxedCircle:
+    """Solve the dual (17) in cvxpy and recover the centre ``sum (phi - omega) u / t``.
+
+    The dual minimizes ``sum_k [(omega_k - phi_k)|u_k|^2 + phi_k O_k^2 - omega_k I_k^2]`` plus
+    ``|sum_k (phi_k - omega_k) u_k|^2 / t`` over ``phi, omega >= 0`` and ``t >= 1`` with
+    ``sum_k (phi_k - omega_k) = t``; its optimal value is ``R^2``. Annuli without a finite outer
+    radius get ``phi_k = 0``. Centred, scaled and (with ``refine``) solved again about its own first
+    centre, as :func:`relaxed_sdp`.
+    """
+    return _reference(region, "dual", _solve_dual, solver, refine)
+
+
+def _reference(
+    region: ConfidenceRegion,
+    method: str,
+    solve: Callable[[ScaledRegion, str], RelaxedCircle],
+    solver: str,
+    refine: bool,
+) -> RelaxedCircle:
+    """A cvxpy path: trivial regions answered directly, then one solve, then the refined one."""
     t0 = time.perf_counter()
-    trivial = _trivial(region, "sdp")
+    trivial = _trivial(region, method)
     if trivial is not None:
         return trivial
-    sol = _solve_sdp(_scaled(region), solver)
+    sol = solve(scale_region(region), solver)
     if refine and sol.ok and sol.radius_m > 0:
-        second = _solve_sdp(_scaled(region, np.asarray(sol.center_m), sol.radius_m), solver)
+        second = solve(scale_region(region, np.asarray(sol.center_m), sol.radius_m), solver)
         sol = second if second.ok else sol
     return dataclasses.replace(sol, solve_s=time.perf_counter() - t0)
 
@@ -359,10 +406,16 @@ SOLVER_OPTIONS: dict[str, dict[str, float]] = {
 }
 
 
-def _solve_sdp(sc: _Scaled, solver: str) -> RelaxedCircle:
+def sdp_range_constraints(sc: ScaledRegion) -> tuple[Any, Any, list[Any]]:
+    """The SDP form of the set (13) in scaled coordinates: variables ``(W, s)`` and constraints.
+
+    ``[[W, s], [s^T, 1]] >= 0`` and ``a_k <= Tr(W) - 2 u_k.s <= b_k`` (``b_k`` only for finite
+    outer radii). Shared by the relaxed circle (16) and the projection SDP of the estimate.
+    Returns ``(W, s, constraints)``; ``constraints[2]`` are the inner and ``constraints[3]`` (if
+    present) the outer bounds, whose multipliers are the dual weights ``omega`` and ``phi``.
+    """
     import cvxpy as cp
 
-    k = len(sc.u)
     big = cp.Variable((3, 3), symmetric=True)
     w_mat, s = big[:2, :2], big[:2, 2]
     lin = cp.trace(w_mat) - 2.0 * (sc.u @ s)
@@ -370,58 +423,49 @@ def _solve_sdp(sc: _Scaled, solver: str) -> RelaxedCircle:
     cons = [big >> 0, big[2, 2] == 1, lin >= sc.a]
     if np.any(finite):
         cons.append(lin[np.flatnonzero(finite)] <= sc.b[finite])
-    prob = cp.Problem(cp.Maximize(cp.trace(w_mat) - cp.sum_squares(s)), cons)
+    return w_mat, s, cons
+
+
+def solve_conic(problem: Any, solver: str) -> str:
+    """Solve a cvxpy problem; return ``"optimal"`` (accurate or not) or why not, in one line."""
+    import cvxpy as cp
+
     try:
-        prob.solve(solver=solver, **SOLVER_OPTIONS.get(solver, {}))
+        problem.solve(solver=solver, **SOLVER_OPTIONS.get(solver, {}))
     except cp.error.SolverError as exc:
-        return _failed(f"solver_error: {exc}".splitlines()[0], k, "sdp")
-    if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
-        return _failed(
-            INFEASIBLE if prob.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE) else prob.status, k, "sdp"
-        )
+        return f"solver_error: {exc}".splitlines()[0]
+    if problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        return OPTIMAL
+    if problem.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+        return INFEASIBLE
+    if problem.status in (cp.UNBOUNDED, cp.UNBOUNDED_INACCURATE):
+        return UNBOUNDED
+    return str(problem.status)
+
+
+def _solve_sdp(sc: ScaledRegion, solver: str) -> RelaxedCircle:
+    import cvxpy as cp
+
+    k = len(sc.u)
+    w_mat, s, cons = sdp_range_constraints(sc)
+    prob = cp.Problem(cp.Maximize(cp.trace(w_mat) - cp.sum_squares(s)), cons)
+    status = solve_conic(prob, solver)
+    if status != OPTIMAL:
+        return _failed(status, k, "sdp")
     s_val = np.asarray(s.value, dtype=float)
     w_val = np.asarray(w_mat.value, dtype=float)
     r2 = max(float(np.trace(w_val) - s_val @ s_val), 0.0)
+    finite = np.isfinite(sc.outer)
     phi = np.zeros(k)
     omega = np.maximum(np.asarray(cons[2].dual_value, dtype=float).reshape(-1), 0.0)
     if np.any(finite):
         phi[finite] = np.maximum(np.asarray(cons[3].dual_value, dtype=float).reshape(-1), 0.0)
-    center = s_val * sc.scale + sc.origin
-    radius = math.sqrt(r2) * sc.scale
-    return RelaxedCircle(
-        center_m=(float(center[0]), float(center[1])),
-        radius_m=radius,
-        status=OPTIMAL,
-        trace_w=radius * radius + float(center @ center),
-        phi=phi,
-        omega=omega,
-        t=float(phi.sum() - omega.sum()),
-        cov_m2=(w_val - np.outer(s_val, s_val)) * sc.scale**2,
-        method="sdp",
-    )
+    cov = (w_val - np.outer(s_val, s_val)) * sc.scale**2
+    center, radius = s_val * sc.scale + sc.origin, math.sqrt(r2) * sc.scale
+    return RelaxedCircle.optimal(center, radius, "sdp", phi, omega, float(phi.sum() - omega.sum()), cov)
 
 
-def relaxed_dual(region: ConfidenceRegion, solver: str = "CLARABEL", refine: bool = True) -> RelaxedCircle:
-    """Solve the dual (17) in cvxpy and recover the centre ``sum (phi - omega) u / t``.
-
-    The dual minimizes ``sum_k [(omega_k - phi_k)|u_k|^2 + phi_k O_k^2 - omega_k I_k^2]`` plus
-    ``|sum_k (phi_k - omega_k) u_k|^2 / t`` over ``phi, omega >= 0`` and ``t >= 1`` with
-    ``sum_k (phi_k - omega_k) = t``; its optimal value is ``R^2``. Annuli without a finite outer
-    radius get ``phi_k = 0``. Centred, scaled and (with ``refine``) solved again about its own first
-    centre, as :func:`relaxed_sdp`.
-    """
-    t0 = time.perf_counter()
-    trivial = _trivial(region, "dual")
-    if trivial is not None:
-        return trivial
-    sol = _solve_dual(_scaled(region), solver)
-    if refine and sol.ok and sol.radius_m > 0:
-        second = _solve_dual(_scaled(region, np.asarray(sol.center_m), sol.radius_m), solver)
-        sol = second if second.ok else sol
-    return dataclasses.replace(sol, solve_s=time.perf_counter() - t0)
-
-
-def _solve_dual(sc: _Scaled, solver: str) -> RelaxedCircle:
+def _solve_dual(sc: ScaledRegion, solver: str) -> RelaxedCircle:
     import cvxpy as cp
 
     k = len(sc.u)
@@ -436,27 +480,14 @@ def _solve_dual(sc: _Scaled, solver: str) -> RelaxedCircle:
     if not np.all(finite):
         cons.append(phi[np.flatnonzero(~finite)] == 0)
     prob = cp.Problem(cp.Minimize(objective), cons)
-    try:
-        prob.solve(solver=solver, **SOLVER_OPTIONS.get(solver, {}))
-    except cp.error.SolverError as exc:
-        return _failed(f"solver_error: {exc}".splitlines()[0], k, "dual")
-    if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
-        return _failed(
-            INFEASIBLE if prob.status in (cp.UNBOUNDED, cp.UNBOUNDED_INACCURATE) else prob.status, k, "dual"
-        )
+    status = solve_conic(prob, solver)
+    if status != OPTIMAL:
+        # An unbounded dual certifies an empty (infeasible) primal.
+        return _failed(INFEASIBLE if status == UNBOUNDED else status, k, "dual")
     phi_v, omega_v, t_v = np.maximum(phi.value, 0.0), np.maximum(omega.value, 0.0), float(t.value)
     center = sc.u.T @ (phi_v - omega_v) / t_v * sc.scale + sc.origin
     radius = math.sqrt(max(float(prob.value), 0.0)) * sc.scale
-    return RelaxedCircle(
-        center_m=(float(center[0]), float(center[1])),
-        radius_m=radius,
-        status=OPTIMAL,
-        trace_w=radius * radius + float(center @ center),
-        phi=phi_v,
-        omega=omega_v,
-        t=t_v,
-        method="dual",
-    )
+    return RelaxedCircle.optimal(center, radius, "dual", phi_v, omega_v, t_v)
 
 
 def dual_objective(region: ConfidenceRegion, phi: FloatArray, omega: FloatArray, t: float) -> float:

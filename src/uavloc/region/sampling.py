@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uavloc.region.region import ConfidenceRegion
-from uavloc.region.relaxed import SOLVER_OPTIONS, RelaxedCircle, _scaled
+from uavloc.region.relaxed import OPTIMAL, RelaxedCircle, scale_region, sdp_range_constraints, solve_conic
 
 FloatArray = NDArray[np.float64]
 
@@ -97,21 +97,11 @@ def project_by_sampling(
     target = np.asarray(point_m, dtype=float)
     if len(region) == 0:
         return SampledPoint(target.copy(), True, 1, "optimal", time.perf_counter() - t0)
-    sc = _scaled(region, origin=target)
-    big = cp.Variable((3, 3), symmetric=True)
-    p_mat, p = big[:2, :2], big[:2, 2]
-    lin = cp.trace(p_mat) - 2.0 * (sc.u @ p)
-    finite = np.isfinite(sc.outer)
-    cons = [big >> 0, big[2, 2] == 1, lin >= sc.a]
-    if np.any(finite):
-        cons.append(lin[np.flatnonzero(finite)] <= sc.b[finite])
+    sc = scale_region(region, origin=target)
+    p_mat, p, cons = sdp_range_constraints(sc)
     prob = cp.Problem(cp.Minimize(cp.trace(p_mat)), cons)  # the target is the origin here
-    try:
-        prob.solve(solver=solver, **SOLVER_OPTIONS.get(solver, {}))
-        status = "optimal" if prob.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) else str(prob.status)
-    except cp.error.SolverError as exc:
-        status = f"solver_error: {exc}".splitlines()[0]
-    if status != "optimal":
+    status = solve_conic(prob, solver)
+    if status != OPTIMAL:
         # Nothing to sample from: fall back on the point itself (flagged as not in the region).
         inside = bool(region.contains(target))
         return SampledPoint(target.copy(), inside, int(inside), status, time.perf_counter() - t0)

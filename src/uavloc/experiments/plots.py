@@ -1,7 +1,8 @@
-"""Figures: the paper's Fig. 2-4 for one seed, and medians with spread over many seeds.
+"""Figures: the paper's Fig. 2-4 for one seed, medians with spread over many seeds, the report's.
 
-Matplotlib with the non-interactive Agg backend; every function writes one PNG and returns its
-path.
+Every function writes one PNG and returns its path. Figures are built on
+:class:`matplotlib.figure.Figure` directly, without pyplot: no GUI backend is chosen or needed, and
+importing this module changes no global matplotlib state.
 """
 
 from __future__ import annotations
@@ -9,16 +10,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 from matplotlib.patches import Circle as CirclePatch
 from matplotlib.ticker import MaxNLocator
 
 from uavloc.mission import MissionResult
-from uavloc.planners.base import RegionSummary
+from uavloc.region import RegionSummary
 
 SCHEME_STYLE = {
     "baseline1": ("Baseline 1 (offline, target known)", "tab:green", "s"),
@@ -31,13 +30,19 @@ SCHEME_STYLE = {
 }
 
 
+def _subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float], **kwargs: object):
+    """``(figure, axes)`` like ``pyplot.subplots``, on a Figure no backend or GUI owns."""
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(nrows, ncols, **kwargs)
+
+
 def style(scheme: str) -> tuple[str, str, str]:
     """Label, colour and marker of a scheme (a neutral style for unknown ones)."""
     return SCHEME_STYLE.get(scheme, (scheme, "black", "."))
 
 
 def _region_panel(
-    ax: plt.Axes, summary: RegionSummary, waypoints: np.ndarray, target: np.ndarray, title: str
+    ax: Axes, summary: RegionSummary, waypoints: np.ndarray, target: np.ndarray, title: str
 ) -> None:
     region = summary.region
     rel, ex = summary.relaxed, summary.exact
@@ -113,7 +118,7 @@ def region_figure(result: MissionResult, path: Path, early: int = 1) -> Path:
     n_init = result.scenario.num_initial
     idx_early = min(n_init - 1 + early, len(result.summaries) - 1)
     target = np.asarray(result.scenario.target_m)
-    fig, axes = plt.subplots(1, 2, figsize=(12, 6))
+    fig, axes = _subplots(1, 2, figsize=(12, 6))
     for ax, idx in zip(axes, (idx_early, len(result.summaries) - 1), strict=True):
         n = result.records[idx].n
         _region_panel(
@@ -126,14 +131,13 @@ def region_figure(result: MissionResult, path: Path, early: int = 1) -> Path:
     fig.suptitle("Confidence region, relaxed (SDP) and exact Chebyshev circles")
     fig.tight_layout(rect=(0, 0, 1, 0.95))
     fig.savefig(path, dpi=130)
-    plt.close(fig)
     return path
 
 
 def trajectories_figure(results: Sequence[MissionResult], path: Path) -> Path:
     """Fig. 3: the trajectories of all schemes over the area."""
     sc = results[0].scenario
-    fig, ax = plt.subplots(figsize=(7.5, 7))
+    fig, ax = _subplots(figsize=(7.5, 7))
     n_init = sc.num_initial
     init = np.asarray(sc.initial_waypoints_m)
     ax.plot(init[:, 0], init[:, 1], "k:", marker=".", label="initial waypoints")
@@ -153,13 +157,12 @@ def trajectories_figure(results: Sequence[MissionResult], path: Path) -> Path:
     ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
-    plt.close(fig)
     return path
 
 
 def errors_figure(results: Sequence[MissionResult], path: Path) -> Path:
     """Fig. 4: worst-case errors (relaxed and exact radii) and ``|p_proj - p_s|`` per waypoint, log scale."""
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5), sharex=True)
+    fig, axes = _subplots(1, 2, figsize=(13, 5), sharex=True)
     for res in results:
         label, color, marker = style(res.scheme)
         n = [r.n for r in res.records]
@@ -195,7 +198,6 @@ def errors_figure(results: Sequence[MissionResult], path: Path) -> Path:
     axes[1].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
-    plt.close(fig)
     return path
 
 
@@ -209,7 +211,7 @@ def seeds_figure(n: np.ndarray, stats: dict[str, dict[str, np.ndarray]], path: P
         "R_exact": "exact Chebyshev radius",
         "err": r"estimate error $\|\hat p_{proj} - p_s\|$",
     }
-    fig, axes = plt.subplots(1, 3, figsize=(17, 5), sharex=True)
+    fig, axes = _subplots(1, 3, figsize=(17, 5), sharex=True)
     for ax, (key, title) in zip(axes, titles.items(), strict=True):
         for scheme, per in stats.items():
             label, color, marker = style(scheme)
@@ -224,7 +226,6 @@ def seeds_figure(n: np.ndarray, stats: dict[str, dict[str, np.ndarray]], path: P
     axes[0].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
-    plt.close(fig)
     return path
 
 
@@ -237,7 +238,7 @@ def report_figures(out: Path, groups, labels, stat_table, coverage_rows, finals)
     """
     name = lambda p, f: f"{style(p)[0]} ({labels[f]})" if labels[f] else style(p)[0]  # noqa: E731
     files = []
-    fig, axes = plt.subplots(1, 3, figsize=(17, 5), sharex=True)
+    fig, axes = _subplots(1, 3, figsize=(17, 5), sharex=True)
     for ax, metric, title in zip(
         axes,
         ("err", "R_exact", "R_relaxed"),
@@ -261,10 +262,9 @@ def report_figures(out: Path, groups, labels, stat_table, coverage_rows, finals)
     axes[0].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "fig_errors.png", dpi=120)
-    plt.close(fig)
     files.append("fig_errors.png")
 
-    fig, axes = plt.subplots(1, 3, figsize=(17, 5))
+    fig, axes = _subplots(1, 3, figsize=(17, 5))
     for ax, metric, title in zip(
         axes,
         ("err", "R_exact", "R_relaxed"),
@@ -285,10 +285,9 @@ def report_figures(out: Path, groups, labels, stat_table, coverage_rows, finals)
         ax.grid(alpha=0.3, which="both", axis="y")
     fig.tight_layout()
     fig.savefig(out / "fig_final_boxplots.png", dpi=120)
-    plt.close(fig)
     files.append("fig_final_boxplots.png")
 
-    fig, ax = plt.subplots(figsize=(8, 5))
+    fig, ax = _subplots(figsize=(8, 5))
     for p, f in groups:
         rows = [r for r in coverage_rows if r[0] == p and r[1] == labels[f]]
         n = np.array([r[2] for r in rows])
@@ -309,6 +308,5 @@ def report_figures(out: Path, groups, labels, stat_table, coverage_rows, finals)
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "fig_coverage.png", dpi=120)
-    plt.close(fig)
     files.append("fig_coverage.png")
     return files
