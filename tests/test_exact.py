@@ -246,3 +246,76 @@ def test_unbounded_region_projection_and_farthest_point():
     assert q == pytest.approx([10.0, 0.0]) and dist == pytest.approx(9.0)
     assert project(ring, [20.0, 0.0])[1] == 0.0
     assert farthest_point(ring, [0.0, 0.0])[1] == math.inf and not is_empty(ring)
+
+
+# ------------------------------------------------------------------ regions that tolerate misses
+@pytest.mark.parametrize("max_misses", [1, 2])
+def test_tolerant_region_against_dense_sampling(max_misses):
+    """Points missing at most q annuli: arcs on its boundary, the circle encloses and touches it."""
+    rng = np.random.default_rng(40 + max_misses)
+    checked = 0
+    for region, target in paper_regions(60 + max_misses, 20, sizes=(3, 10)):
+        tolerant = region.tolerating(max_misses)
+        assert tolerant.contains(target) or not region.contains(target)  # it only grows
+        arcs = boundary_arcs(tolerant)
+        c = chebyshev_circle(arcs)
+        if c is None or not math.isfinite(c.radius_m):
+            continue
+        checked += 1
+        frac = rng.uniform(0, 1, arcs.count)
+        ang = arcs.start_rad + frac * arcs.span_rad
+        on = arcs.centers_m + arcs.radii_m[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])
+        assert np.all(tolerant.contains(on))
+        pts = rng.uniform(-600, 1600, (60000, 2))
+        pts = np.vstack([pts[tolerant.contains(pts, tol_m=0.0)], on])
+        tol = REL * tolerant.length_scale_m
+        assert np.hypot(*(pts - c.center_m).T).max() <= c.radius_m + tol
+        q, far = farthest_point(arcs, c.center_m)
+        assert far == pytest.approx(c.radius_m, abs=tol) and tolerant.contains(q)
+        assert c.gap_m <= tol
+    assert checked >= 10
+
+
+def test_tolerant_region_by_hand():
+    # Three unit disks in a row at x = 0, 3, 6: no point is in all, the gaps are 1 wide.
+    reg = ConfidenceRegion.from_annuli([[0.0, 0.0], [3.0, 0.0], [6.0, 0.0]], [0.0] * 3, [1.0] * 3)
+    assert is_empty(reg)
+    one = reg.tolerating(1)  # inside two of the three: impossible too (disks 3 apart)
+    assert is_empty(one)
+    two = reg.tolerating(2)  # inside any one: the three disks
+    c = chebyshev_circle(two)
+    assert c.radius_m == pytest.approx(4.0, rel=1e-12) and c.center_m == pytest.approx((3.0, 0.0), abs=1e-12)
+    dup = ConfidenceRegion.from_annuli([[0.0, 0.0], [0.0, 0.0], [5.0, 0.0]], [0.0] * 3, [1.0] * 3)
+    # the duplicated disk counts twice: missing it is two misses
+    assert chebyshev_circle(dup.tolerating(1)).radius_m == pytest.approx(1.0, rel=1e-12)
+    assert chebyshev_circle(dup.tolerating(2)).radius_m == pytest.approx(3.5, rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", [70, 71])
+def test_adding_an_annulus_to_the_arcs_equals_the_sweep(seed):
+    from uavloc.region.exact import add_annulus
+
+    rng = np.random.default_rng(seed)
+    checked = 0
+    for region, _ in paper_regions(seed, 40, sizes=(3, 19)):
+        base = region.first(len(region) - 1)
+        incremental = add_annulus(
+            boundary_arcs(base), region.centers_m[-1], region.inner_m[-1], region.outer_m[-1]
+        )
+        full = boundary_arcs(region)
+        assert incremental.empty == full.empty
+        assert incremental.region.max_misses == 0 and len(incremental.region) == len(region)
+        if full.empty:
+            continue
+        checked += 1
+        length = np.sum(full.radii_m * full.span_rad)
+        assert np.sum(incremental.radii_m * incremental.span_rad) == pytest.approx(length, rel=1e-9)
+        a, b = chebyshev_circle(incremental), chebyshev_circle(full)
+        assert a.radius_m == pytest.approx(b.radius_m, rel=1e-9, abs=1e-9)
+        frac = rng.uniform(0, 1, incremental.count)
+        ang = incremental.start_rad + frac * incremental.span_rad
+        on = incremental.centers_m + incremental.radii_m[:, None] * np.column_stack(
+            [np.cos(ang), np.sin(ang)]
+        )
+        assert np.all(region.contains(on))
+    assert checked >= 25

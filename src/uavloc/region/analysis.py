@@ -107,7 +107,7 @@ def summarize(
     if not math.isfinite(exact.radius_m):
         return summary(fallback, "fallback: unbounded region, previous estimate")
     center = np.asarray(relaxed.center_m) if relaxed.ok else np.asarray(exact.center_m)
-    if estimator == "sampling":
+    if estimator == "sampling" and region.max_misses == 0:  # the projection SDP needs every annulus
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # an inaccurate SDP only changes the sampled candidates
             sampled = project_by_sampling(region, center, rng, projection_samples)
@@ -115,6 +115,6 @@ def summarize(
             return summary(sampled.point_m, "sampling")
     point = project(arcs, center)
     assert point is not None  # the region is not empty
-    if estimator == "exact":
+    if estimator == "exact" or region.max_misses > 0:
         return summary(point[0], "projection")
     return summary(point[0], "sampling: no sample in the region, exact projection")

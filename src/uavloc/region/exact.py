@@ -151,8 +151,14 @@ def _empty_arcs(region: ConfidenceRegion) -> Arcs:
     return Arcs(region, np.zeros((0, 2)), z, z, z, np.zeros(0, dtype=bool), np.zeros(0, dtype=np.intp))
 
 
-def _unique_annuli(region: ConfidenceRegion) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.intp]]:
-    """Centres, inner and outer radii with exact duplicates (hovering twice alike) removed."""
+def _unique_annuli(
+    region: ConfidenceRegion,
+) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.intp], FloatArray]:
+    """Centres, inner and outer radii with exact duplicates (hovering twice alike) merged.
+
+    Returns the merged annuli, the index of each one's first occurrence, and how many times it
+    occurs (a point outside a duplicated annulus misses it that many times).
+    """
     rows = list(
         zip(
             region.centers_m[:, 0].tolist(),
@@ -162,12 +168,17 @@ def _unique_annuli(region: ConfidenceRegion) -> tuple[FloatArray, FloatArray, Fl
             strict=True,
         )
     )
-    keep = list(dict.fromkeys(rows).keys())
-    if len(keep) == len(rows):
-        return region.centers_m, region.inner_m, region.outer_m, np.arange(len(rows), dtype=np.intp)
-    first = {row: i for i, row in reversed(list(enumerate(rows)))}
-    index = np.array([first[row] for row in keep], dtype=np.intp)
-    return region.centers_m[index], region.inner_m[index], region.outer_m[index], index
+    counts: dict[tuple[float, ...], int] = {}
+    first: dict[tuple[float, ...], int] = {}
+    for i, row in enumerate(rows):
+        counts[row] = counts.get(row, 0) + 1
+        first.setdefault(row, i)
+    if len(counts) == len(rows):
+        k = len(rows)
+        return region.centers_m, region.inner_m, region.outer_m, np.arange(k, dtype=np.intp), np.ones(k)
+    index = np.array(list(first.values()), dtype=np.intp)
+    mult = np.array(list(counts.values()), dtype=float)
+    return region.centers_m[index], region.inner_m[index], region.outer_m[index], index, mult
 
 
 def boundary_arcs(region: ConfidenceRegion) -> Arcs:
@@ -178,22 +189,27 @@ def boundary_arcs(region: ConfidenceRegion) -> Arcs:
 
     For each circle, the crossings with the other annuli's circles are sorted and swept: each
     crossing enters or leaves one constraint, so a cumulative sum from a reference angle counts
-    the violated constraints on every piece. Pieces with count 0 are confirmed by testing their
-    midpoint against every annulus with the region's tolerance, which also absorbs rounding in
-    the order of nearly coincident crossings.
+    the constraints the other annuli miss on every piece. On a circle of annulus ``a``, a piece
+    bounds the region of points that miss at most ``q = region.max_misses`` annuli exactly when the
+    other annuli miss ``c`` of them with ``q - m_a < c <= q`` (``m_a`` the multiplicity of ``a``;
+    for the paper's intersection, ``c = 0``). Candidate pieces are confirmed by testing their
+    midpoint against every annulus with the region's tolerance, which also absorbs rounding in the
+    order of nearly coincident crossings.
 
-    Identical annuli are merged first, so hovering twice with equal radii adds no duplicate arcs.
-    A region whose smallest outer radius is below the tolerance is treated as the single point
-    under that waypoint (an arc of radius 0), if that point satisfies every other annulus.
+    Identical annuli are merged first (with their multiplicity), so hovering twice with equal radii
+    adds no duplicate arcs. A region whose smallest outer radius is below the tolerance is treated
+    as the single point under that waypoint (an arc of radius 0), if that point satisfies every
+    other annulus.
     """
     tol = region.tolerance_m
-    if len(region) == 0:
+    level = region.max_misses
+    if len(region) <= level:
         return _empty_arcs(region)
-    centers, inner, outer, first_index = _unique_annuli(region)
+    centers, inner, outer, first_index, mult = _unique_annuli(region)
     k = len(centers)
 
     smallest = int(np.argmin(outer))
-    if outer[smallest] <= tol:
+    if level == 0 and outer[smallest] <= tol:
         point = centers[smallest]
         if region.contains(point):
             return Arcs(
@@ -216,13 +232,12 @@ def boundary_arcs(region: ConfidenceRegion) -> Arcs:
     circ_outer[: int(has_outer.sum())] = True
     circ_c = centers[circ_ann]
     n_circ = len(circ_r)
+    annuli = _Annuli(centers, inner, outer, mult, level, tol)
 
     # Circles are swept in chunks, so memory stays O(chunk x K) for regions of thousands of annuli.
     chunk = max(1, 2_000_000 // (4 * k))
     parts = [
-        _sweep(
-            circ_c[i : i + chunk], circ_r[i : i + chunk], circ_ann[i : i + chunk], centers, inner, outer, tol
-        )
+        _sweep(circ_c[i : i + chunk], circ_r[i : i + chunk], circ_ann[i : i + chunk], annuli)
         for i in range(0, n_circ, chunk)
     ]
     rows = np.concatenate([p[0] + i for p, i in zip(parts, range(0, n_circ, chunk), strict=True)])
@@ -239,16 +254,42 @@ def boundary_arcs(region: ConfidenceRegion) -> Arcs:
     )
 
 
+@dataclass(frozen=True)
+class _Annuli:
+    """The merged annuli a sweep tests against, with the membership rule and tolerance."""
+
+    centers: FloatArray
+    inner: FloatArray
+    outer: FloatArray
+    mult: FloatArray
+    level: int
+    tol: float
+
+    @property
+    def lo2(self) -> FloatArray:
+        return np.where(self.inner > self.tol, self.inner - self.tol, 0.0) ** 2
+
+    @property
+    def hi2(self) -> FloatArray:
+        return (self.outer + self.tol) ** 2
+
+    def misses(self, px: FloatArray, py: FloatArray, own: NDArray[np.bool_]) -> FloatArray:
+        """Weighted count of annuli each point misses, leaving out the marked ones (``own``)."""
+        d2 = (px[:, None] - self.centers[None, :, 0]) ** 2 + (py[:, None] - self.centers[None, :, 1]) ** 2
+        missed = ((d2 < self.lo2) | (d2 > self.hi2)) & ~own
+        return missed @ self.mult
+
+    def bounds(self, count: FloatArray, own_mult: FloatArray) -> NDArray[np.bool_]:
+        """Whether a point of a circle whose other annuli miss ``count`` lies on the boundary."""
+        lower = self.level - own_mult + 1.0
+        return (count < self.level + 0.5) & ((lower <= 0.0) | (count > lower - 0.5))
+
+
 def _sweep(
-    circ_c: FloatArray,
-    circ_r: FloatArray,
-    circ_ann: NDArray[np.intp],
-    centers: FloatArray,
-    inner: FloatArray,
-    outer: FloatArray,
-    tol: float,
+    circ_c: FloatArray, circ_r: FloatArray, circ_ann: NDArray[np.intp], annuli: _Annuli
 ) -> tuple[NDArray[np.intp], FloatArray, FloatArray]:
     """Boundary pieces of the given circles: (circle index, start angle, end angle) of each."""
+    centers, inner, outer, tol = annuli.centers, annuli.inner, annuli.outer, annuli.tol
     k = len(centers)
     n_circ = len(circ_r)
     has_outer = np.isfinite(outer)
@@ -265,11 +306,14 @@ def _sweep(
     with np.errstate(divide="ignore", invalid="ignore"):
         kappa = (radii_j[None, :, :] ** 2 - dd**2 - ri**2) / (2.0 * ri * dd)  # (C, K, 2): [inner, outer]
     own = circ_ann[:, None] == np.arange(k)[None, :]
+    own_mult = annuli.mult[circ_ann]
     valid = (np.abs(kappa) <= 1.0) & (dd > tol) & ~own[..., None]
     beta = np.arccos(np.clip(kappa, -1.0, 1.0))
     ang = np.stack([phi[..., None] + beta, phi[..., None] - beta], axis=-1)  # (C, K, 2, 2): [enter, leave]
-    # Violation change when crossing: entering an outer disk or leaving an inner hole fixes one.
-    delta = np.broadcast_to(np.array([[1.0, -1.0], [-1.0, 1.0]]), ang.shape)
+    # Change of the missed count when crossing: entering an outer disk or leaving an inner hole
+    # fixes one (times the annulus' multiplicity).
+    delta = np.array([[1.0, -1.0], [-1.0, 1.0]])[None, None, :, :] * annuli.mult[None, :, None, None]
+    delta = np.broadcast_to(delta, ang.shape)
     # Wrap into [0, 2 pi) (phi +- beta lies in [-2 pi, 2 pi]); invalid crossings sort last as inf.
     ang = np.where(ang < 0.0, ang + TWO_PI, ang)
     ang = np.where(valid[..., None], np.where(ang >= TWO_PI, ang - TWO_PI, ang), np.inf).reshape(n_circ, -1)
@@ -290,13 +334,8 @@ def _sweep(
     rowsel = np.arange(n_circ)
     ref = np.where(n_valid > 0, 0.5 * (srt[rowsel, g] + nxt[rowsel, g]), 0.0)
 
-    # Violations at the reference point (with the tolerance; own annulus excluded).
-    rx = circ_c[:, 0] + circ_r * np.cos(ref)
-    ry = circ_c[:, 1] + circ_r * np.sin(ref)
-    ref_d2 = (rx[:, None] - centers[None, :, 0]) ** 2 + (ry[:, None] - centers[None, :, 1]) ** 2
-    lo2 = np.where(inner > tol, inner - tol, 0.0) ** 2
-    hi2 = (outer + tol) ** 2
-    count0 = np.sum(((ref_d2 < lo2) | (ref_d2 > hi2)) & ~own, axis=1)  # at most one per annulus
+    # Missed count at the reference point (with the tolerance; own annulus excluded).
+    count0 = annuli.misses(circ_c[:, 0] + circ_r * np.cos(ref), circ_c[:, 1] + circ_r * np.sin(ref), own)
 
     # Sweep counter-clockwise from the reference.
     rel = ang - ref[:, None]
@@ -307,13 +346,13 @@ def _sweep(
     rel = np.take_along_axis(rel, order, axis=1)
     counts = count0[:, None] + np.cumsum(np.take_along_axis(delta, order, axis=1), axis=1)
     piece_end = np.where(idx[None, :] + 1 < n_valid[:, None], rel[:, np.minimum(idx + 1, width - 1)], 0.0)
-    cand = has & (idx[None, :] + 1 < n_valid[:, None]) & (counts < 0.5)
+    cand = has & (idx[None, :] + 1 < n_valid[:, None]) & annuli.bounds(counts, own_mult[:, None])
     rows, cols = np.nonzero(cand)
     start = ref[rows] + rel[rows, cols]
     end = ref[rows] + piece_end[rows, cols]
     # The piece through the reference angle (from the last crossing round to the first), or the
     # whole circle when it has no crossings.
-    wrap = np.flatnonzero(count0 == 0)
+    wrap = np.flatnonzero(annuli.bounds(count0, own_mult))
     last = np.maximum(n_valid[wrap] - 1, 0)
     w_start = np.where(n_valid[wrap] > 0, ref[wrap] + rel[wrap, last] - TWO_PI, 0.0)
     w_end = np.where(n_valid[wrap] > 0, ref[wrap] + rel[wrap, 0], TWO_PI)
@@ -325,9 +364,134 @@ def _sweep(
     mid = 0.5 * (start + end)
     px = circ_c[rows, 0] + circ_r[rows] * np.cos(mid)
     py = circ_c[rows, 1] + circ_r[rows] * np.sin(mid)
-    d2 = (px[:, None] - centers[None, :, 0]) ** 2 + (py[:, None] - centers[None, :, 1]) ** 2
-    inside = np.all((d2 >= lo2) & (d2 <= hi2), axis=1)
-    return rows[inside], start[inside], end[inside]
+    keep = annuli.bounds(annuli.misses(px, py, own[rows]), own_mult[rows])
+    return rows[keep], start[keep], end[keep]
+
+
+def add_annulus(arcs: Arcs, center_m: ArrayLike, inner_m: float, outer_m: float) -> Arcs:
+    """The arcs of ``arcs.region`` with one more annulus, updated from ``arcs`` in O(A + K).
+
+    The boundary of ``S ∩ A`` lies in the boundary of ``S`` and that of ``A``: it is the pieces of
+    the arcs of ``S`` that lie in ``A``, and the pieces of ``A``'s circles that lie in ``S``. Along a
+    circle of ``A``, membership in ``S`` changes only where it crosses an arc of ``S``. So the old
+    arcs are split where they cross ``A``'s circles and kept where their midpoint lies in ``A``,
+    and ``A``'s circles are split where they cross the old arcs and kept where their midpoint lies
+    in ``S``. The same result as :func:`boundary_arcs` of the larger region (the tests check it),
+    without sweeping every circle against every annulus. Regions that tolerate misses, and the
+    degenerate ones (unbounded, a single point), are recomputed from scratch.
+    """
+    region = arcs.region.with_annulus(center_m, inner_m, outer_m)
+    if arcs.empty:
+        return _empty_arcs(region)
+    old = arcs.region
+    tol = region.tolerance_m
+    if (
+        old.max_misses > 0
+        or len(old) == 0
+        or not old.is_bounded
+        or not np.isfinite(outer_m)
+        or outer_m <= tol
+        or float(np.min(arcs.radii_m)) <= tol
+    ):
+        return boundary_arcs(region)
+    u = np.asarray(center_m, dtype=float).reshape(2)
+    radii = [(float(outer_m), True)] + ([(float(inner_m), False)] if inner_m > tol else [])
+    k_new = len(old)
+
+    # 1. The old arcs, cut where they cross A's circles, kept where they lie in A.
+    cuts = [_crossings(arcs.centers_m, arcs.radii_m, u, r, tol) for r, _ in radii]
+    rel = np.concatenate([np.mod(c - arcs.start_rad[:, None], TWO_PI) for c in cuts], axis=1)
+    rel = np.where(rel < arcs.span_rad[:, None], rel, np.nan)  # only cuts inside the arc
+    bounds = np.sort(np.concatenate([np.zeros((arcs.count, 1)), rel, arcs.span_rad[:, None]], axis=1), axis=1)
+    lo, hi = bounds[:, :-1], bounds[:, 1:]  # NaN cuts sort last and give NaN pieces
+    ok = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
+    rows, cols = np.nonzero(ok)
+    piece_lo = arcs.start_rad[rows] + lo[rows, cols]
+    piece_hi = arcs.start_rad[rows] + hi[rows, cols]
+    mid = 0.5 * (piece_lo + piece_hi)
+    px = arcs.centers_m[rows, 0] + arcs.radii_m[rows] * np.cos(mid)
+    py = arcs.centers_m[rows, 1] + arcs.radii_m[rows] * np.sin(mid)
+    dist = np.hypot(px - u[0], py - u[1])
+    inside = (dist <= outer_m + tol) & (dist >= (inner_m - tol if inner_m > tol else -np.inf))
+    rows, piece_lo, piece_hi = rows[inside], piece_lo[inside], piece_hi[inside]
+    parts = [
+        (
+            arcs.centers_m[rows],
+            arcs.radii_m[rows],
+            piece_lo,
+            piece_hi - piece_lo,
+            arcs.outer[rows],
+            arcs.annulus[rows],
+        )
+    ]
+
+    # 2. A's circles, cut where they cross the old arcs, kept where they lie in S.
+    for r, is_outer in radii:
+        ang = _crossings(u[None, :], np.array([r]), arcs.centers_m, arcs.radii_m, tol, other=True)
+        # A crossing counts where it lies on the arc: its angle about the arc's own centre.
+        seen = np.arctan2(
+            u[1] + r * np.sin(ang) - arcs.centers_m[:, 1:2], u[0] + r * np.cos(ang) - arcs.centers_m[:, 0:1]
+        )
+        on_arc = np.mod(seen - arcs.start_rad[:, None], TWO_PI) <= arcs.span_rad[:, None] + 1e-12
+        cut = np.sort(np.mod(ang[on_arc & np.isfinite(ang)], TWO_PI))
+        if cut.size == 0:
+            lo_a, hi_a = np.zeros(1), np.full(1, TWO_PI)
+        else:
+            lo_a, hi_a = cut, np.append(cut[1:], cut[0] + TWO_PI)
+        mid = 0.5 * (lo_a + hi_a)
+        keep = old.contains(np.column_stack([u[0] + r * np.cos(mid), u[1] + r * np.sin(mid)]))
+        keep &= hi_a > lo_a
+        n = int(keep.sum())
+        parts.append(
+            (
+                np.repeat(u[None, :], n, axis=0),
+                np.full(n, r),
+                lo_a[keep],
+                (hi_a - lo_a)[keep],
+                np.full(n, is_outer),
+                np.full(n, k_new, dtype=np.intp),
+            )
+        )
+    cols_ = list(zip(*parts, strict=True))
+    return Arcs(
+        region=region,
+        centers_m=np.concatenate(cols_[0]).reshape(-1, 2),
+        radii_m=np.concatenate(cols_[1]),
+        start_rad=np.mod(np.concatenate(cols_[2]), TWO_PI),
+        span_rad=np.concatenate(cols_[3]),
+        outer=np.concatenate(cols_[4]).astype(bool),
+        annulus=np.concatenate(cols_[5]).astype(np.intp),
+    )
+
+
+def _crossings(
+    centers: FloatArray,
+    radii: FloatArray,
+    u: FloatArray,
+    r: float | FloatArray,
+    tol: float,
+    other: bool = False,
+) -> FloatArray:
+    """Angles on each circle ``(centers[i], radii[i])`` where it crosses the circle(s) about ``u``.
+
+    With ``other=False``, ``u`` is one point and ``r`` one radius: the result has shape (n, 2), NaN
+    where the circles do not cross. With ``other=True``, ``u`` and ``r`` are arrays of m circles and
+    the one circle ``(centers[0], radii[0])`` is crossed with each: shape (m, 2).
+    """
+    if other:
+        diff = centers[0][None, :] - u  # (m, 2)
+        ri, rj = float(radii[0]), np.asarray(r, dtype=float)
+    else:
+        diff = centers - u[None, :]
+        ri, rj = np.asarray(radii, dtype=float), float(r)
+    dist = np.hypot(diff[:, 0], diff[:, 1])
+    phi = np.arctan2(diff[:, 1], diff[:, 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa = (rj * rj - dist * dist - ri * ri) / (2.0 * ri * dist)
+    valid = (np.abs(kappa) <= 1.0) & (dist > tol)
+    beta = np.arccos(np.clip(kappa, -1.0, 1.0))
+    out = np.stack([phi + beta, phi - beta], axis=1)
+    return np.where(valid[:, None], out, np.nan)
 
 
 def farthest_point(region: RegionLike, point_m: ArrayLike) -> tuple[FloatArray, float] | None:

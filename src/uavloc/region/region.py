@@ -4,6 +4,12 @@
 is an immutable value of plain arrays: adding an annulus returns a new region. Its geometry
 (boundary arcs, Chebyshev circle, projection) lives in :mod:`uavloc.region.exact`, and
 :mod:`uavloc.region.analysis` computes it once per region for every reader.
+
+The membership rule has one seam, ``max_misses``: a point belongs to the region when it misses
+at most that many annuli. ``0`` is the paper's intersection (9). A larger value gives the
+outlier-tolerant region, the union of the intersections of all but ``max_misses`` annuli, which
+is what is left when intervals that missed their range made ``S_n`` empty
+(``docs/decisions.md``).
 """
 
 from __future__ import annotations
@@ -31,11 +37,14 @@ class ConfidenceRegion:
         Inner radii ``I_k >= 0``, metres.
     outer_m : numpy.ndarray, shape (K,)
         Outer radii ``O_k >= I_k``, metres; ``inf`` means no outer bound (confidence 1).
+    max_misses : int
+        Number of annuli a point may miss and still belong to the region (0: the intersection).
     """
 
     centers_m: FloatArray
     inner_m: FloatArray
     outer_m: FloatArray
+    max_misses: int = 0
 
     def __post_init__(self) -> None:
         c = np.array(self.centers_m, dtype=float).reshape(-1, 2)
@@ -56,6 +65,11 @@ class ConfidenceRegion:
         if bad.size:
             k = int(bad[0])
             raise InputError(f"annulus {k}: inner radius {i[k]:g} m exceeds outer radius {o[k]:g} m")
+        if isinstance(self.max_misses, bool) or not isinstance(self.max_misses, int | np.integer):
+            raise InputError(f"max_misses must be an integer, got {self.max_misses!r}")
+        if self.max_misses < 0:
+            raise InputError(f"max_misses = {self.max_misses} must be >= 0")
+        object.__setattr__(self, "max_misses", int(self.max_misses))
         for name, arr in (("centers_m", c), ("inner_m", i), ("outer_m", o)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
@@ -80,16 +94,23 @@ class ConfidenceRegion:
         return self.with_annuli(np.reshape(center_m, (1, 2)), [inner_m], [outer_m])
 
     def with_annuli(self, centers_m: ArrayLike, inner_m: ArrayLike, outer_m: ArrayLike) -> ConfidenceRegion:
-        """Return the region intersected with several more annuli."""
+        """Return the region with several more annuli (and the same membership rule)."""
         return ConfidenceRegion(
             np.vstack([self.centers_m, np.reshape(np.asarray(centers_m, dtype=float), (-1, 2))]),
             np.concatenate([self.inner_m, np.ravel(inner_m)]),
             np.concatenate([self.outer_m, np.ravel(outer_m)]),
+            self.max_misses,
         )
 
     def first(self, count: int) -> ConfidenceRegion:
         """Return the region of the first ``count`` annuli (``S_n`` of a mission prefix)."""
-        return ConfidenceRegion(self.centers_m[:count], self.inner_m[:count], self.outer_m[:count])
+        return ConfidenceRegion(
+            self.centers_m[:count], self.inner_m[:count], self.outer_m[:count], self.max_misses
+        )
+
+    def tolerating(self, max_misses: int) -> ConfidenceRegion:
+        """Return the same annuli with another membership rule (see the module docstring)."""
+        return ConfidenceRegion(self.centers_m, self.inner_m, self.outer_m, max_misses)
 
     # ----------------------------------------------------------------- basic facts
     def __len__(self) -> int:
@@ -97,8 +118,8 @@ class ConfidenceRegion:
 
     @property
     def is_bounded(self) -> bool:
-        """True if some annulus has a finite outer radius."""
-        return bool(np.any(np.isfinite(self.outer_m)))
+        """True if the region is bounded: more than ``max_misses`` annuli have a finite outer radius."""
+        return int(np.count_nonzero(np.isfinite(self.outer_m))) > self.max_misses
 
     @cached_property
     def length_scale_m(self) -> float:
@@ -124,16 +145,24 @@ class ConfidenceRegion:
         """
         p = np.asarray(points_m, dtype=float)
         tol = self.tolerance_m if tol_m is None else tol_m
-        if len(self) == 0:
+        if len(self) <= self.max_misses:
             return np.ones(p.shape[:-1], dtype=bool)
         dist = np.linalg.norm(p[..., None, :] - self.centers_m, axis=-1)
-        return np.all((dist >= self.inner_m - tol) & (dist <= self.outer_m + tol), axis=-1)
+        inside = (dist >= self.inner_m - tol) & (dist <= self.outer_m + tol)
+        if self.max_misses == 0:
+            return np.all(inside, axis=-1)
+        return np.count_nonzero(~inside, axis=-1) <= self.max_misses
 
     def max_violation_m(self, points_m: ArrayLike) -> FloatArray:
-        """Return by how much each point misses the region: 0 inside, else the worst radius gap."""
+        """Return by how much each point misses the region: 0 inside, else a radius gap, metres.
+
+        The gap is the worst one, or with ``max_misses = q`` the ``(q + 1)``-th worst: the smallest
+        change of radii that would let the point in.
+        """
         p = np.asarray(points_m, dtype=float)
-        if len(self) == 0:
+        if len(self) <= self.max_misses:
             return np.zeros(p.shape[:-1])
         dist = np.linalg.norm(p[..., None, :] - self.centers_m, axis=-1)
         gap = np.maximum(self.inner_m - dist, dist - self.outer_m)
-        return np.maximum(gap.max(axis=-1), 0.0)
+        worst = -np.sort(-gap, axis=-1)[..., self.max_misses]
+        return np.maximum(worst, 0.0)

@@ -40,7 +40,7 @@ from uavloc.region.region import ConfidenceRegion
 FloatArray = NDArray[np.float64]
 Plane = tuple[float, float, float, float]  # u_x, u_y, k, sigma (scaled coordinates)
 
-OPTIMAL, INFEASIBLE, UNBOUNDED = "optimal", "infeasible", "unbounded"
+OPTIMAL, INFEASIBLE, UNBOUNDED, UNDEFINED = "optimal", "infeasible", "unbounded", "undefined"
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,8 @@ class RelaxedCircle:
         ``nan`` if infeasible, ``inf`` if unbounded.
     status : str
         ``"optimal"``, ``"infeasible"`` (the relaxed set is empty), ``"unbounded"`` (no finite outer
-        radius), or a solver's own status string for other failures.
+        radius), ``"undefined"`` (a region that tolerates misses, which (13) does not enclose), or
+        a solver's own status string for other failures.
     trace_w : float
         ``w = Tr(W)`` at the optimum, m^2 (``nan`` unless optimal).
     phi, omega : numpy.ndarray
@@ -167,8 +168,14 @@ def scale_region(
 
 
 def _trivial(region: ConfidenceRegion, method: str) -> RelaxedCircle | None:
-    """Answer regions with no annulus or no finite outer radius without a solver."""
+    """Answer regions with no annulus or no finite outer radius without a solver.
+
+    The relaxation (13) encloses the intersection of all annuli only: for a region that tolerates
+    misses (``max_misses > 0``) it is ``"undefined"``.
+    """
     k = len(region)
+    if region.max_misses > 0:
+        return RelaxedCircle(None, math.nan, UNDEFINED, phi=np.zeros(k), omega=np.zeros(k), method=method)
     if k == 0 or not region.is_bounded:
         return RelaxedCircle(None, math.inf, UNBOUNDED, phi=np.zeros(k), omega=np.zeros(k), method=method)
     return None
@@ -197,8 +204,9 @@ def relaxed_fast(region: ConfidenceRegion, tol: float = 1e-12) -> RelaxedCircle:
     centers, inner_m, outer_m = region.centers_m, region.inner_m, region.outer_m
     k = len(inner_m)
     finite = np.isfinite(outer_m)
-    if k == 0 or not finite.any():
-        return _trivial(region, "fast")  # type: ignore[return-value]
+    trivial = _trivial(region, "fast")
+    if trivial is not None:
+        return trivial
     # Centre on the smallest outer disk and scale by its radius: the region lies in that disk,
     # so R <= 1 in these units and the binding constraints are O(1) however far other waypoints
     # are (a constraint of a far, huge annulus is then a large number that is far from binding).
