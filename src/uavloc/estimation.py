@@ -28,6 +28,7 @@ from scipy.optimize import minimize
 
 from uavloc.scenario import Scenario
 from uavloc.sensing import noise_std_m
+from uavloc.settings import SolverPath
 
 FloatArray = NDArray[np.float64]
 
@@ -80,7 +81,12 @@ def _nll_and_grad(p: FloatArray, stats: RangeStats, scenario: Scenario) -> tuple
 
 
 def ml_estimate(
-    stats: RangeStats, scenario: Scenario, grid_step_m: float = 25.0, starts: int = 3
+    stats: RangeStats,
+    scenario: Scenario,
+    grid_step_m: float = 25.0,
+    starts: int = 3,
+    *,
+    solver_path: SolverPath = "fast",
 ) -> FloatArray:
     """Return the maximum-likelihood target position: a grid over the area, then local refinement.
 

@@ -28,6 +28,7 @@ from uavloc.region import ConfidenceRegion, RegionSummary, summarize
 from uavloc.region.analysis import ESTIMATORS, Estimator
 from uavloc.scenario import Scenario
 from uavloc.sensing import RangeInterval, confidence_interval, noise_std_m, slant_range_m
+from uavloc.settings import SolverPath, check_solver_path
 
 FloatArray = NDArray[np.float64]
 
@@ -47,15 +48,21 @@ class MissionSettings:
         Solver of the relaxed circle (16) recorded and given to planners.
     score_ml : bool
         Also compute the maximum-likelihood estimate at every waypoint, to score every planner by
-        the same estimators (``err_ml``); about 5 ms a waypoint.
+        the same estimators (``err_ml``).
+    solver_path : {"fast", "reference"}
+        Dedicated solvers for every per-waypoint computation, or the cvxpy formulation of each
+        (the relaxed circle then comes from the SDP whatever ``relaxed_method`` says). The planners
+        of a run get the same path.
     """
 
     estimator: Estimator = "sampling"
     projection_samples: int = 200
     relaxed_method: str = "fast"
     score_ml: bool = True
+    solver_path: SolverPath = "fast"
 
     def __post_init__(self) -> None:
+        check_solver_path(self.solver_path)
         if self.estimator not in ESTIMATORS:
             raise ConfigError(f"estimator = {self.estimator!r} must be 'sampling' or 'exact'")
         if self.projection_samples < 1:
@@ -266,10 +273,11 @@ def fly(
             estimator=settings.estimator,
             projection_samples=settings.projection_samples,
             relaxed_method=settings.relaxed_method,
+            solver_path=settings.solver_path,
         )
         estimate = summary.estimate_m
         summaries.append(summary)
-        ml = ml_estimate(ranges(), scenario) if settings.score_ml else None
+        ml = ml_estimate(ranges(), scenario, solver_path=settings.solver_path) if settings.score_ml else None
         rec = _record(scheme, n, u, ci, summary, target, ml, plan)
         records.append(rec)
         if on_waypoint is not None:

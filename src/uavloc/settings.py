@@ -17,6 +17,19 @@ from typing import Any, Literal
 
 from uavloc.errors import ConfigError, UavlocError
 
+#: How every per-waypoint computation is solved: ``"fast"`` (dedicated exact solvers, the default)
+#: or ``"reference"`` (the straightforward cvxpy formulation of each step, as the paper states it).
+#: The two make the same decisions; the tests check it step by step.
+SolverPath = Literal["fast", "reference"]
+SOLVER_PATHS: tuple[str, ...] = ("fast", "reference")
+
+
+def check_solver_path(value: object) -> str:
+    """Return ``value`` if it names a solver path, else raise a one-line :class:`ConfigError`."""
+    if value not in SOLVER_PATHS:
+        raise ConfigError(f"solver path {value!r} must be one of {', '.join(SOLVER_PATHS)}")
+    return str(value)
+
 
 def _fits(value: Any, hint: Any) -> str:
     """Return why ``value`` does not fit ``hint`` ('' if it does)."""

@@ -38,7 +38,17 @@ class RunConfig:
 
     def planner(self, name: str) -> Planner:
         """Build the planner ``name`` with this configuration's settings for it."""
-        return make_planner(name, **self.planner_settings.get(name, {}))
+        return make_planner(name, solver_path=self.mission.solver_path, **self.planner_settings.get(name, {}))
+
+    def with_solver_path(self, solver_path: str | None) -> RunConfig:
+        """The same configuration with another solver path for the analysis and every planner."""
+        if solver_path is None:
+            return self
+        try:
+            mission = dataclasses.replace(self.mission, solver_path=solver_path)
+        except ConfigError as exc:
+            raise ConfigError(f"--solver-path: {exc}") from None
+        return dataclasses.replace(self, mission=mission)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain values for JSON (summaries, study metadata)."""

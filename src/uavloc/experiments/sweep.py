@@ -222,7 +222,7 @@ def run_episode_safely(episode: Episode) -> EpisodeResult | EpisodeFailure:
 def run_episode(episode: Episode) -> EpisodeResult:
     """Fly one episode (in whatever process) and package its result for the store."""
     t0 = time.perf_counter()
-    planner = make_planner(episode.planner, **episode.settings)
+    planner = make_planner(episode.planner, solver_path=episode.mission.solver_path, **episode.settings)
     res = fly(episode.scenario, planner, episode.seed_sequence(), episode.mission, scheme=episode.planner)
     # Booleans are stored as SQLite integers; every column is a field of the record.
     rows = [tuple(getattr(r, c) for c in WAYPOINT_FIELDS) for r in res.records]

@@ -84,6 +84,9 @@ def reproduce(
         str | None,
         typer.Option(help="Comma-separated planners to fly (default: the paper's four; plugins by name)."),
     ] = None,
+    solver_path: Annotated[
+        str | None, typer.Option(help="'fast' (default) or 'reference': the cvxpy formulation of every step.")
+    ] = None,
 ) -> None:
     """The paper's Sec. V simulation: Baseline 1, Algorithm 1, Algorithm 2, Baseline 2 on one seed."""
     import os
@@ -106,7 +109,7 @@ def reproduce(
         raise ConfigError("--schemes needs at least one planner name")
     for name in names:
         planner_class(name)
-    cfg = load_config(config)
+    cfg = load_config(config).with_solver_path(solver_path)
     out_dir = _out_dir(out)
     total = len(names) * cfg.scenario.num_annuli + (len(names) * seeds if seeds > 1 else 0)
     t0 = time.perf_counter()
@@ -170,6 +173,9 @@ def sweep(
     targets: Annotated[int | None, typer.Option(help="Number of random targets in the area.")] = None,
     seeds: Annotated[int | None, typer.Option(help="Seeds per scenario and planner.")] = None,
     seed: Annotated[int | None, typer.Option(help="Root seed (targets and episode streams).")] = None,
+    solver_path: Annotated[
+        str | None, typer.Option(help="'fast' (default) or 'reference': the cvxpy formulation of every step.")
+    ] = None,
 ) -> None:
     """Monte-Carlo sweep over scenarios x planners x seeds into an SQLite file; re-running resumes."""
     import os
@@ -195,6 +201,7 @@ def sweep(
         "seed": seed,
     }
     cfg, spec = load_sweep(data, source, overrides)
+    cfg = cfg.with_solver_path(solver_path)
     n_workers = workers or os.cpu_count() or 1
     if scheduler is not None:
         if not scheduler.strip():

@@ -428,9 +428,7 @@ class Baseline1(Planner):
     knows_target: ClassVar[bool] = True
     monotone_objective: ClassVar[bool] = True
 
-    def __init__(self, settings: ACOSettings | None = None) -> None:
-        super().__init__(settings)
-        self._path: FloatArray | None = None
+    _path: FloatArray | None = None  # the offline plan of the current mission
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         """Start a mission: forget any previous plan or compiled subproblem."""

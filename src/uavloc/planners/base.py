@@ -39,6 +39,7 @@ from uavloc.estimation import RangeStats
 from uavloc.planners.stepset import infeasibility
 from uavloc.region.analysis import RegionSummary
 from uavloc.scenario import Scenario
+from uavloc.settings import SolverPath, check_solver_path
 
 FloatArray = NDArray[np.float64]
 
@@ -116,7 +117,9 @@ class Planner(ABC):
 
     Subclasses set ``name``, ``settings_class`` (a frozen dataclass whose fields are the
     planner's settings, with their defaults) and, if they read the true target,
-    ``knows_target = True``. A planner holds its settings and, during a mission, its own state (an
+    ``knows_target = True``. ``solver_path`` selects the planner's dedicated solvers (``"fast"``)
+    or the cvxpy formulation of its steps (``"reference"``); planners with one way of solving
+    ignore it. A planner holds its settings and, during a mission, its own state (an
     offline plan, a random stream); :meth:`reset` must clear that state, which the conformance
     check verifies by flying one instance through two missions.
     """
@@ -127,7 +130,8 @@ class Planner(ABC):
     #: True if ``Plan.objective`` is guaranteed non-increasing (checked by the conformance test).
     monotone_objective: ClassVar[bool] = False
 
-    def __init__(self, settings: Any = None) -> None:
+    def __init__(self, settings: Any = None, *, solver_path: SolverPath = "fast") -> None:
+        self.solver_path = check_solver_path(solver_path)
         if settings is None:
             settings = self.settings_class()
         elif not isinstance(settings, self.settings_class):

@@ -141,10 +141,8 @@ class LawnmowerPlanner(Planner):
     name: ClassVar[str] = "lawnmower"
     settings_class: ClassVar[type] = LawnmowerSettings
 
-    def __init__(self, settings: LawnmowerSettings | None = None) -> None:
-        super().__init__(settings)
-        self._path: FloatArray = np.zeros((0, 2))
-        self._travelled_m = 0.0
+    _path: FloatArray = np.zeros((0, 2))  # the sweep's corners, from the take-off point
+    _travelled_m: float = 0.0
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         """Start a mission: lay out the sweep from the take-off point."""

@@ -21,7 +21,7 @@ from uavloc.planners.aco import Algorithm1, Baseline1
 from uavloc.planners.base import Planner
 from uavloc.planners.peers import CRBPlanner, LawnmowerPlanner, OrbitPlanner
 from uavloc.planners.sca import Algorithm2, Baseline2
-from uavloc.settings import check_fields
+from uavloc.settings import SolverPath, check_fields
 
 ENTRY_POINT_GROUP = "uavloc.planners"
 
@@ -72,7 +72,7 @@ def planner_class(name: str) -> type[Planner]:
     return cls
 
 
-def make_planner(name: str, **settings: object) -> Planner:
+def make_planner(name: str, *, solver_path: SolverPath = "fast", **settings: object) -> Planner:
     """Build the planner called ``name``; ``settings`` are fields of its settings class.
 
     Raises :class:`ConfigError` naming an unknown planner or setting, or a value of the wrong type.
@@ -80,7 +80,7 @@ def make_planner(name: str, **settings: object) -> Planner:
     cls = planner_class(name)
     check_fields(cls.settings_class, settings, f"planner {name!r}")
     try:
-        return cls(cls.settings_class(**settings))
+        return cls(cls.settings_class(**settings), solver_path=solver_path)
     except (TypeError, ValueError) as exc:
         if isinstance(exc, ConfigError):
             raise

@@ -151,10 +151,8 @@ class Algorithm2(Planner):
     settings_class: ClassVar[type] = SCASettings
     monotone_objective: ClassVar[bool] = True
 
-    def __init__(self, settings: SCASettings | None = None) -> None:
-        super().__init__(settings)
-        self._step: _SCAStep | None = None
-        self._model: OuterRadiusModel | None = None
+    _step: _SCAStep | None = None  # the subproblem, compiled once per mission
+    _model: OuterRadiusModel | None = None
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         """Start a mission: forget any previous plan or compiled subproblem."""

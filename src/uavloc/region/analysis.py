@@ -15,10 +15,11 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from uavloc.region.exact import Arcs, Circle, boundary_arcs, chebyshev_circle, project
+from uavloc.region.exact import Arcs, Circle, arcs_of, chebyshev_circle, project
 from uavloc.region.region import ConfidenceRegion
 from uavloc.region.relaxed import RelaxedCircle, relaxed_circle
 from uavloc.region.sampling import project_by_sampling
+from uavloc.settings import SolverPath
 
 FloatArray = NDArray[np.float64]
 Estimator = Literal["sampling", "exact"]
@@ -60,13 +61,14 @@ class RegionSummary:
 
 
 def summarize(
-    region: ConfidenceRegion,
+    region: ConfidenceRegion | Arcs,
     rng: np.random.Generator,
     fallback_m: ArrayLike,
     *,
     estimator: Estimator = "sampling",
     projection_samples: int = 200,
     relaxed_method: str = "fast",
+    solver_path: SolverPath = "fast",
 ) -> RegionSummary:
     """Analyse a region: arcs, relaxed and exact circles, and the position estimate ``p_proj``.
 
@@ -79,8 +81,10 @@ def summarize(
 
     Parameters
     ----------
-    region : ConfidenceRegion
-        The region ``S_n``.
+    region : ConfidenceRegion or Arcs
+        The region ``S_n``, or its boundary arcs when they are known already (for example from
+        :func:`~uavloc.region.exact.add_annulus` on the previous region's arcs, which is O(K)
+        where the sweep is O(K^2)).
     rng : numpy.random.Generator
         Stream of the Gaussian sampling of the ``"sampling"`` estimator.
     fallback_m : array_like, shape (2,)
@@ -91,9 +95,12 @@ def summarize(
         Gaussian samples of the ``"sampling"`` estimator.
     relaxed_method : {"fast", "sdp"}
         Solver of the relaxed circle.
+    solver_path : {"fast", "reference"}
+        ``"reference"`` solves the relaxed circle and the projection SDP in cvxpy.
     """
-    arcs = boundary_arcs(region)
-    relaxed = relaxed_circle(region, relaxed_method)
+    arcs = arcs_of(region)
+    region = arcs.region
+    relaxed = relaxed_circle(region, "sdp" if solver_path == "reference" else relaxed_method)
     exact = chebyshev_circle(arcs)
     fallback = np.asarray(fallback_m, dtype=float)
 

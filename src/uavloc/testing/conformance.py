@@ -62,7 +62,7 @@ def check_planner(planner: Planner | str, scenario: Scenario | None = None, seed
     if not _same(first, fly(sc, planner, seed, settings)):
         problems.append("reset() left state behind: after another mission, the first seed flew differently")
     try:
-        fresh = type(planner)(planner.settings)
+        fresh = type(planner)(planner.settings, solver_path=planner.solver_path)
     except Exception as exc:
         problems.append(f"{type(planner).__name__}(settings) failed: {type(exc).__name__}: {exc}")
     else:
