@@ -291,6 +291,11 @@ def scenario(
     )
 
 
+from uavloc.interfaces.field import register as _register_field_commands  # noqa: E402 - after app
+
+_register_field_commands(app)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the exit status (2 for any error the user can fix)."""
     args = sys.argv[1:] if argv is None else list(argv)
