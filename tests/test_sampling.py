@@ -28,8 +28,9 @@ def test_projection_by_sampling_is_seeded_feasible_and_never_beats_exact():
         if a.in_region:
             count += 1
             assert region.contains(a.point_m)
-            # membership allows region.tolerance_m of slack, so a sample may be that much closer
-            assert np.hypot(*(a.point_m - point)) >= exact_d - 2 * region.tolerance_m
+            # Membership allows region.tolerance_m of slack on every radius, so a point may be that
+            # much outside; at an acute vertex of two constraints that is a few times more.
+            assert np.hypot(*(a.point_m - point)) >= exact_d - 10 * region.tolerance_m
     assert count > 0
 
 

@@ -20,7 +20,9 @@ error is ``tr(F^-1)`` (m^2).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -59,12 +61,16 @@ class RangeStats:
 def negative_log_likelihood(points_m: ArrayLike, stats: RangeStats, scenario: Scenario) -> FloatArray:
     """``L(p)`` of the module docstring at each point (vectorized over ``points_m[..., 2]``)."""
     p = np.asarray(points_m, dtype=float)
-    diff = p[..., None, :] - stats.waypoints_m
-    d = np.sqrt(scenario.altitude_m**2 + np.einsum("...ki,...ki->...k", diff, diff))
-    var = noise_std_m(d, scenario.eta_per_m) ** 2
+    dx = p[..., 0, None] - stats.waypoints_m[:, 0]
+    dy = p[..., 1, None] - stats.waypoints_m[:, 1]
+    d2 = scenario.altitude_m**2 + dx * dx + dy * dy
     m = stats.count
-    spread = (m - 1) * stats.std_m**2 + m * (stats.mean_m - d) ** 2
-    return np.sum(spread / (2.0 * var) + 0.5 * m * np.log(var), axis=-1)
+    spread = (m - 1) * stats.std_m**2 + m * (stats.mean_m - np.sqrt(d2)) ** 2
+    # var = (eta d^2)^2 (4): 0.5 M log var = M log eta + M log d^2
+    eta = scenario.eta_per_m
+    return np.sum(spread / (2.0 * eta * eta * d2 * d2) + m * np.log(d2), axis=-1) + float(
+        np.sum(m)
+    ) * math.log(eta)
 
 
 def _nll_and_grad(p: FloatArray, stats: RangeStats, scenario: Scenario) -> tuple[float, FloatArray]:
@@ -90,6 +96,15 @@ def ml_estimate(
 ) -> FloatArray:
     """Return the maximum-likelihood target position: a grid over the area, then local refinement.
 
+    The vectorized likelihood on a grid over the area, and at the crossings of the ground circles
+    of every pair of mean ranges, picks the ``starts`` best points (at least 1.5 grid steps apart,
+    so mirror-image minima of a nearly collinear flight are both tried); each is refined to its
+    local minimum, and the best wins. The crossings matter: near a waypoint the likelihood is a
+    valley as narrow as ``sigma = eta h^2`` (0.12 m at h = 50 m), which a grid misses entirely.
+    The refinement is Newton's method with the
+    analytic Hessian, all starts at once (``solver_path="fast"``), or scipy's L-BFGS-B from each
+    (``"reference"``). Both stop at the same stationary points, to ~1e-9 m.
+
     Parameters
     ----------
     stats : RangeStats
@@ -100,35 +115,146 @@ def ml_estimate(
         Spacing of the global grid, metres.
     starts : int
         Number of the best grid points (at least one grid step apart) refined locally.
+    solver_path : {"fast", "reference"}
+        The local refinement (see above).
     """
     lx, ly = scenario.area_m
-    xs = np.linspace(0.0, lx, max(round(lx / grid_step_m) + 1, 2))
-    ys = np.linspace(0.0, ly, max(round(ly / grid_step_m) + 1, 2))
-    grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+    grid = np.vstack([_area_grid(lx, ly, grid_step_m), _range_crossings(stats, scenario)])
     values = negative_log_likelihood(grid, stats, scenario)
-    order = np.argsort(values)
-    chosen: list[FloatArray] = []
-    for i in order:
-        if all(np.hypot(*(grid[i] - c)) > 1.5 * grid_step_m for c in chosen):
-            chosen.append(grid[i])
-        if len(chosen) == starts:
+    chosen = []
+    remaining = values.copy()
+    for _ in range(starts):  # the best points, each at least 1.5 grid steps from the ones before
+        best = int(np.argmin(remaining))
+        if not np.isfinite(remaining[best]):
             break
-    best, best_val = chosen[0], float(values[order[0]])
+        chosen.append(grid[best])
+        remaining[np.hypot(*(grid - grid[best]).T) <= 1.5 * grid_step_m] = np.inf
     margin = 0.5 * max(lx, ly)  # the target may lie just outside the area; do not clip the refinement
-    bounds = [(-margin, lx + margin), (-margin, ly + margin)]
-    for x0 in chosen:
-        res = minimize(
-            _nll_and_grad,
-            x0,
-            args=(stats, scenario),
-            jac=True,
-            method="L-BFGS-B",
-            bounds=bounds,
-            options={"ftol": 1e-15, "gtol": 1e-9},
-        )
-        if res.fun < best_val:
-            best, best_val = np.asarray(res.x, dtype=float), float(res.fun)
-    return np.asarray(best, dtype=float)
+    lo, hi = np.array([-margin, -margin]), np.array([lx + margin, ly + margin])
+    if solver_path == "reference":
+        best, best_val = chosen[0], float(np.min(values))
+        for x0 in chosen:
+            res = minimize(
+                _nll_and_grad,
+                x0,
+                args=(stats, scenario),
+                jac=True,
+                method="L-BFGS-B",
+                bounds=list(zip(lo, hi, strict=True)),
+                options={"ftol": 1e-15, "gtol": 1e-9},
+            )
+            if res.fun < best_val:
+                best, best_val = np.asarray(res.x, dtype=float), float(res.fun)
+        return np.asarray(best, dtype=float)
+    refined, refined_val = _newton(np.array(chosen), stats, scenario, lo, hi, 4.0 * grid_step_m)
+    return refined[int(np.argmin(refined_val))].copy()
+
+
+@cache
+def _area_grid(lx: float, ly: float, step_m: float) -> FloatArray:
+    """The grid of the global search over the area ``[0, lx] x [0, ly]`` (read-only, shared)."""
+    xs = np.linspace(0.0, lx, max(round(lx / step_m) + 1, 2))
+    ys = np.linspace(0.0, ly, max(round(ly / step_m) + 1, 2))
+    grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+    grid.setflags(write=False)
+    return grid
+
+
+def _range_crossings(stats: RangeStats, scenario: Scenario) -> FloatArray:
+    """Where the ground circles of the mean ranges of two waypoints cross (both points of every pair)."""
+    radius = np.sqrt(np.maximum(stats.mean_m**2 - scenario.altitude_m**2, 0.0))
+    i, j = np.triu_indices(len(radius), k=1)
+    ci, cj = stats.waypoints_m[i], stats.waypoints_m[j]
+    d = np.hypot(*(cj - ci).T)
+    ok = d > 1e-9
+    ci, cj, ri, rj, d = ci[ok], cj[ok], radius[i][ok], radius[j][ok], d[ok]
+    along = (ri * ri - rj * rj + d * d) / (2.0 * d)
+    # Circles that miss each other still give their nearest points (h clipped at 0).
+    half = np.sqrt(np.maximum(ri * ri - along * along, 0.0))
+    axis = (cj - ci) / d[:, None]
+    normal = np.stack([-axis[:, 1], axis[:, 0]], axis=1)
+    foot = ci + along[:, None] * axis
+    return np.vstack([foot + half[:, None] * normal, foot - half[:, None] * normal])
+
+
+#: Step fractions tried by the line search of :func:`_newton`, largest first.
+_HALVINGS = 0.5 ** np.arange(16)
+
+
+def _newton(
+    x0: FloatArray,
+    stats: RangeStats,
+    scenario: Scenario,
+    lo: FloatArray,
+    hi: FloatArray,
+    max_step_m: float,
+    max_iter: int = 60,
+) -> tuple[FloatArray, FloatArray]:
+    """Damped Newton descent of ``L`` from every row of ``x0`` at once, kept in the box ``[lo, hi]``.
+
+    With ``d_k`` the slant range, ``r_k = d_bar_k - d_k`` and ``A_k = (M-1) s_k^2 + M r_k^2``:
+    ``L' = -M r / (eta^2 d^4) - 2 A / (eta^2 d^5) + 2 M / d`` and
+    ``L'' = M / (eta^2 d^4) + 8 M r / (eta^2 d^5) + 10 A / (eta^2 d^6) - 2 M / d^2`` in ``d``; with
+    ``g = grad d = (p - u) / d`` and ``grad^2 d = (I - g g^T) / d`` the Hessian is
+    ``sum_k L'' g g^T + L' (I - g g^T) / d``. Where it is not positive definite it is shifted until
+    it is, steps are capped at ``max_step_m``, and an Armijo backtracking line search makes every
+    step descend.
+    """
+    h2, eta2 = scenario.altitude_m**2, scenario.eta_per_m**2
+    u, m, mean = stats.waypoints_m, stats.count.astype(float), stats.mean_m
+    spread = (m - 1.0) * stats.std_m**2
+
+    def value(x: FloatArray) -> FloatArray:  # L up to its constant, as negative_log_likelihood
+        dx, dy = x[:, 0, None] - u[:, 0], x[:, 1, None] - u[:, 1]
+        d2 = h2 + dx * dx + dy * dy
+        a = spread + m * (mean - np.sqrt(d2)) ** 2
+        return np.sum(a / (2.0 * eta2 * d2 * d2) + m * np.log(d2), axis=1)
+
+    x = np.clip(x0.astype(float), lo, hi)
+    val = value(x)
+    active = np.ones(len(x), dtype=bool)
+    for _ in range(max_iter):
+        dx, dy = x[:, 0, None] - u[:, 0], x[:, 1, None] - u[:, 1]
+        d = np.sqrt(h2 + dx * dx + dy * dy)
+        r = mean - d
+        a = spread + m * r * r
+        l1 = -m * r / (eta2 * d**4) - 2.0 * a / (eta2 * d**5) + 2.0 * m / d
+        l2 = m / (eta2 * d**4) + 8.0 * m * r / (eta2 * d**5) + 10.0 * a / (eta2 * d**6) - 2.0 * m / d**2
+        gx, gy = dx / d, dy / d
+        grad_x, grad_y = np.sum(l1 * gx, axis=1), np.sum(l1 * gy, axis=1)
+        c = l1 / d
+        hxx = np.sum(l2 * gx * gx + c * (1.0 - gx * gx), axis=1)
+        hyy = np.sum(l2 * gy * gy + c * (1.0 - gy * gy), axis=1)
+        hxy = np.sum((l2 - c) * gx * gy, axis=1)
+        # Shift an indefinite Hessian to positive definite (then the step descends), and keep
+        # steps within max_step_m, where the quadratic model is still worth trusting.
+        low = 0.5 * (hxx + hyy) - np.hypot(0.5 * (hxx - hyy), hxy)
+        norm = np.maximum(np.abs(hxx), np.abs(hyy)) + np.abs(hxy) + 1e-300
+        shift = np.where(low > 1e-9 * norm, 0.0, 1e-6 * norm - low)
+        hxx, hyy = hxx + shift, hyy + shift
+        det = hxx * hyy - hxy * hxy
+        step = np.stack([(hxy * grad_y - hyy * grad_x) / det, (hxy * grad_x - hxx * grad_y) / det], axis=1)
+        length = np.hypot(step[:, 0], step[:, 1])
+        step *= np.minimum(1.0, max_step_m / np.maximum(length, 1e-300))[:, None]
+        slope = grad_x * step[:, 0] + grad_y * step[:, 1]
+        # Converged where the predicted decrease is below the rounding of L itself.
+        active &= -slope > 1e-15 * (1.0 + np.abs(val))
+        if not active.any():
+            break
+        # Armijo backtracking, every halving of every start evaluated in one vectorized call.
+        trial = np.clip(x[:, None, :] + _HALVINGS[None, :, None] * step[:, None, :], lo, hi)
+        trial_val = value(trial.reshape(-1, 2)).reshape(len(x), -1)
+        ok = trial_val <= val[:, None] + 1e-4 * _HALVINGS[None, :] * slope[:, None]
+        first = np.where(ok.any(axis=1), ok.argmax(axis=1), len(_HALVINGS) - 1)
+        rows = np.arange(len(x))
+        best = trial[rows, first]
+        improved = active & (trial_val[rows, first] < val)
+        moved = np.abs(best - x).max(axis=1)
+        x = np.where(improved[:, None], best, x)
+        val = np.where(improved, trial_val[rows, first], val)
+        # Converged where the step no longer moves the point beyond rounding of its coordinates.
+        active &= improved & (moved > 1e-12 * (1.0 + np.abs(x).max(axis=1)))
+    return x, val
 
 
 def fisher_information(

@@ -8,6 +8,7 @@ here give exact projections onto it and polar grids of candidate points in it.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -112,3 +113,172 @@ def step_set_grid(
         & (np.hypot(*(pts - previous_m).T) <= scenario.step_m)
     )
     return pts[ok]
+
+
+# --------------------------------------------------------------------------- convex minimization
+#: ``fgh(x, y) -> (f, f_x, f_y, f_xx, f_xy, f_yy)``: a smooth function of two variables and its derivatives.
+Derivatives = Callable[[float, float], tuple[float, float, float, float, float, float]]
+
+#: Points sampled on each boundary piece of the step set before the local refinement.
+_BOUNDARY_SAMPLES = 25
+
+
+def minimize_over_step_set(
+    fgh: Derivatives,
+    center: tuple[float, float],
+    radius: float,
+    lo: tuple[float, float],
+    hi: tuple[float, float],
+    start: tuple[float, float] | None = None,
+) -> tuple[float, float]:
+    """Minimize a smooth convex function over a disk intersected with a box, to ~1e-12 of the radius.
+
+    This is ``U_n`` (the step disk around ``u_{n-1}`` inside the area), in whatever units the caller
+    uses. The planners' two-variable subproblems (an SCA step, the waypoint block of ACO) are this
+    problem: solved here in plain floats in tens of microseconds, where a conic solver through cvxpy
+    takes milliseconds. Damped Newton from ``start`` finds the unconstrained minimum; if it lies
+    outside, the minimum is on the boundary: the circle's arcs inside the box and the box's edges
+    inside the circle. Each piece is sampled and its best sample refined by a safeguarded Newton
+    method along the piece (the function is convex, so the best refined point is the minimum).
+    """
+    cx, cy = center
+    x, y = (cx, cy) if start is None else start
+    f, gx, gy, hxx, hxy, hyy = fgh(x, y)
+    tol = 1e-13 * radius
+    for _ in range(100):
+        sx, sy = _newton_step(gx, gy, hxx, hxy, hyy)
+        slope = gx * sx + gy * sy
+        t = 1.0
+        for _ in range(60):
+            ft = fgh(x + t * sx, y + t * sy)
+            if ft[0] <= f + 1e-4 * t * slope:
+                break
+            t *= 0.5
+        else:
+            break
+        x, y = x + t * sx, y + t * sy
+        f, gx, gy, hxx, hxy, hyy = ft
+        if t * math.hypot(sx, sy) <= tol:
+            break
+    slack = 1e-12 * radius
+    in_box = lo[0] - slack <= x <= hi[0] + slack and lo[1] - slack <= y <= hi[1] + slack
+    if in_box and math.hypot(x - cx, y - cy) <= radius + slack:
+        return x, y
+    best, best_f = (cx, cy), math.inf
+    for piece in _boundary_pieces(center, radius, lo, hi):
+        point = _minimize_on_piece(piece, fgh)
+        value = fgh(*point)[0]
+        if value < best_f:
+            best, best_f = point, value
+    return best
+
+
+def _newton_step(gx: float, gy: float, hxx: float, hxy: float, hyy: float) -> tuple[float, float]:
+    """The Newton step, on a Hessian shifted to positive definite where it is not."""
+    low = 0.5 * (hxx + hyy) - math.hypot(0.5 * (hxx - hyy), hxy)
+    norm = max(abs(hxx), abs(hyy), abs(hxy), 1e-300)
+    if low <= 1e-12 * norm:
+        shift = 1e-9 * norm - low
+        hxx, hyy = hxx + shift, hyy + shift
+    det = hxx * hyy - hxy * hxy
+    return (hxy * gy - hyy * gx) / det, (hxy * gx - hxx * gy) / det
+
+
+Piece = tuple[str, tuple[float, ...]]
+
+
+def _boundary_pieces(
+    center: tuple[float, float], radius: float, lo: tuple[float, float], hi: tuple[float, float]
+) -> list[Piece]:
+    """The disk's boundary inside the box, and the box's inside the disk, as arcs and segments.
+
+    ``("arc", (cx, cy, r, theta0, theta1))`` and ``("segment", (ax, ay, bx, by))``.
+    """
+    cx, cy = center
+    pieces: list[Piece] = []
+    cuts: list[float] = []
+    for axis, level in ((0, lo[0]), (0, hi[0]), (1, lo[1]), (1, hi[1])):
+        off = level - (cx, cy)[axis]
+        if abs(off) > radius:
+            continue
+        half = math.sqrt(radius * radius - off * off)
+        other = 1 - axis
+        c_o = (cx, cy)[other]
+        a_o, b_o = max(c_o - half, lo[other]), min(c_o + half, hi[other])
+        if a_o <= b_o:
+            ends = (level, a_o, level, b_o) if axis == 0 else (a_o, level, b_o, level)
+            pieces.append(("segment", ends))
+        # Where the circle crosses this edge's line: x = cx + r cos(t), y = cy + r cos(t - pi/2).
+        base = 0.0 if axis == 0 else 0.5 * math.pi
+        ang = math.acos(max(-1.0, min(1.0, off / radius)))
+        cuts += [(base + ang) % (2.0 * math.pi), (base - ang) % (2.0 * math.pi)]
+    cuts.sort()
+    arcs = (
+        list(zip(cuts, [*cuts[1:], cuts[0] + 2.0 * math.pi], strict=True)) if cuts else [(0.0, 2.0 * math.pi)]
+    )
+    slack = 1e-9 * radius
+    for t0, t1 in arcs:
+        mid = 0.5 * (t0 + t1)
+        px, py = cx + radius * math.cos(mid), cy + radius * math.sin(mid)
+        inside = lo[0] - slack <= px <= hi[0] + slack and lo[1] - slack <= py <= hi[1] + slack
+        if t1 > t0 and inside:
+            pieces.append(("arc", (cx, cy, radius, t0, t1)))
+    return pieces
+
+
+def _minimize_on_piece(piece: Piece, fgh: Derivatives) -> tuple[float, float]:
+    """Sample one boundary piece, then refine its best sample by bracketed 1-D Newton along it."""
+    kind, p = piece
+    if kind == "arc":
+        cx, cy, r, lo, hi = p
+
+        def at(s: float) -> tuple[float, float]:
+            return cx + r * math.cos(s), cy + r * math.sin(s)
+
+        def along(s: float) -> tuple[float, float, float]:
+            x, y = at(s)
+            f, gx, gy, hxx, hxy, hyy = fgh(x, y)
+            tx, ty = -r * math.sin(s), r * math.cos(s)
+            d1 = gx * tx + gy * ty
+            d2 = tx * (hxx * tx + hxy * ty) + ty * (hxy * tx + hyy * ty) - (gx * (x - cx) + gy * (y - cy))
+            return f, d1, d2
+
+    else:
+        ax, ay, bx, by = p
+        lo, hi = 0.0, 1.0
+        dx, dy = bx - ax, by - ay
+
+        def at(s: float) -> tuple[float, float]:
+            return ax + s * dx, ay + s * dy
+
+        def along(s: float) -> tuple[float, float, float]:
+            f, gx, gy, hxx, hxy, hyy = fgh(*at(s))
+            return f, gx * dx + gy * dy, dx * (hxx * dx + hxy * dy) + dy * (hxy * dx + hyy * dy)
+
+    n = _BOUNDARY_SAMPLES
+    full = kind == "arc" and hi - lo >= 2.0 * math.pi - 1e-12  # periodic: brackets wrap around
+    grid = [lo + (hi - lo) * i / (n - 1) for i in range(n - 1 if full else n)]
+    values = [fgh(*at(s))[0] for s in grid]
+    i = min(range(len(grid)), key=values.__getitem__)
+    step = (hi - lo) / (n - 1)
+    s = grid[i]
+    if full:
+        left, right = s - step, s + step
+    else:
+        left, right = grid[max(i - 1, 0)], grid[min(i + 1, n - 1)]
+    for _ in range(60):
+        _, d1, d2 = along(s)
+        if d1 > 0.0:
+            right = s
+        elif d1 < 0.0:
+            left = s
+        else:
+            break
+        new = s - d1 / d2 if d2 > 0.0 else 0.5 * (left + right)
+        if not left < new < right:
+            new = 0.5 * (left + right)  # Newton left the bracket: bisect
+        if abs(new - s) <= 1e-14 * max(1.0, abs(s)) or right - left <= 1e-14 * max(1.0, abs(s)):
+            s = new
+            break
+        s = new
+    return at(s)

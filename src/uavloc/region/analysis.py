@@ -96,7 +96,8 @@ def summarize(
     relaxed_method : {"fast", "sdp"}
         Solver of the relaxed circle.
     solver_path : {"fast", "reference"}
-        ``"reference"`` solves the relaxed circle and the projection SDP in cvxpy.
+        ``"fast"`` solves the relaxed circle and the projection exactly by active sets;
+        ``"reference"`` solves both SDPs in cvxpy.
     """
     arcs = arcs_of(region)
     region = arcs.region
@@ -117,7 +118,7 @@ def summarize(
     if estimator == "sampling" and region.max_misses == 0:  # the projection SDP needs every annulus
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # an inaccurate SDP only changes the sampled candidates
-            sampled = project_by_sampling(region, center, rng, projection_samples)
+            sampled = project_by_sampling(region, center, rng, projection_samples, solver_path=solver_path)
         if sampled.in_region:
             return summary(sampled.point_m, "sampling")
     point = project(arcs, center)

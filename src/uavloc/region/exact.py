@@ -309,16 +309,20 @@ def _sweep(
     own_mult = annuli.mult[circ_ann]
     valid = (np.abs(kappa) <= 1.0) & (dd > tol) & ~own[..., None]
     beta = np.arccos(np.clip(kappa, -1.0, 1.0))
-    ang = np.stack([phi[..., None] + beta, phi[..., None] - beta], axis=-1)  # (C, K, 2, 2): [enter, leave]
-    # Change of the missed count when crossing: entering an outer disk or leaving an inner hole
-    # fixes one (times the annulus' multiplicity).
-    delta = np.array([[1.0, -1.0], [-1.0, 1.0]])[None, None, :, :] * annuli.mult[None, :, None, None]
-    delta = np.broadcast_to(delta, ang.shape)
+    # Events (C, 4, K): at phi + beta the circle enters the disk of radius R_j, at phi - beta it
+    # leaves it. Entering an outer disk or leaving an inner hole fixes a miss (delta -m_j), the
+    # other two break one (+m_j). The fixing events come first, so that a stable sort puts them
+    # first at equal angles (see below).
+    b_in, b_out = beta[..., 0], beta[..., 1]
+    p0 = phi
+    ang = np.stack([p0 - b_in, p0 + b_out, p0 + b_in, p0 - b_out], axis=1)
+    ok = np.stack([valid[..., 0], valid[..., 1], valid[..., 0], valid[..., 1]], axis=1)
+    delta = np.where(ok, np.array([-1.0, -1.0, 1.0, 1.0])[None, :, None] * annuli.mult[None, None, :], 0.0)
     # Wrap into [0, 2 pi) (phi +- beta lies in [-2 pi, 2 pi]); invalid crossings sort last as inf.
-    ang = np.where(ang < 0.0, ang + TWO_PI, ang)
-    ang = np.where(valid[..., None], np.where(ang >= TWO_PI, ang - TWO_PI, ang), np.inf).reshape(n_circ, -1)
-    delta = np.where(valid[..., None], delta, 0.0).reshape(n_circ, -1)
-    n_valid = np.sum(valid, axis=(1, 2)) * 2
+    ang = np.mod(ang, TWO_PI)
+    ang = np.where(ok, ang, np.inf).reshape(n_circ, -1)
+    delta = delta.reshape(n_circ, -1)
+    n_valid = np.count_nonzero(valid, axis=(1, 2)) * 2
 
     # Reference angle per circle: the middle of its widest gap between crossings (0 if none).
     srt = np.sort(ang, axis=1)
@@ -342,7 +346,7 @@ def _sweep(
     rel = np.where(rel < 0.0, rel + TWO_PI, rel)  # inf stays inf
     # At equal angles the events that fix a constraint come first, so a zero-length piece where
     # the region touches the circle (a zero-width annulus I = O crosses it there) has count 0.
-    order = np.lexsort((delta, rel), axis=1)[:, :width]
+    order = np.argsort(rel, axis=1, kind="stable")[:, :width]
     rel = np.take_along_axis(rel, order, axis=1)
     counts = count0[:, None] + np.cumsum(np.take_along_axis(delta, order, axis=1), axis=1)
     piece_end = np.where(idx[None, :] + 1 < n_valid[:, None], rel[:, np.minimum(idx + 1, width - 1)], 0.0)

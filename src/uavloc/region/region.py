@@ -147,8 +147,12 @@ class ConfidenceRegion:
         tol = self.tolerance_m if tol_m is None else tol_m
         if len(self) <= self.max_misses:
             return np.ones(p.shape[:-1], dtype=bool)
-        dist = np.linalg.norm(p[..., None, :] - self.centers_m, axis=-1)
-        inside = (dist >= self.inner_m - tol) & (dist <= self.outer_m + tol)
+        # Squared distances against squared radii: no square roots, and one pass over (points, K).
+        dx = p[..., 0, None] - self.centers_m[:, 0]
+        dy = p[..., 1, None] - self.centers_m[:, 1]
+        d2 = dx * dx + dy * dy
+        lo = np.maximum(self.inner_m - tol, 0.0)
+        inside = (d2 >= lo * lo) & (d2 <= (self.outer_m + tol) ** 2)
         if self.max_misses == 0:
             return np.all(inside, axis=-1)
         return np.count_nonzero(~inside, axis=-1) <= self.max_misses

@@ -13,10 +13,11 @@ whose value is ``R^2`` and whose maximizer ``s`` is the relaxed centre. Three so
   feasible instance infeasible);
 * :func:`relaxed_dual`: the dual (17), returning the weights ``phi``, ``omega`` and ``t``; the
   centre is ``sum_k (phi_k - omega_k) u_k / t`` and ``t = 1`` whenever ``R > 0``;
-* :func:`relaxed_fast`: an exact active-set method for the QP. Each step solves the problem on
-  the constraints active so far plus the most violated one in closed form (the optimum of a
-  strictly concave objective on one, two or three planes is a projection of a point onto a line
-  or a point), so it ends in a handful of steps with the exact optimum and its dual weights.
+* :func:`relaxed_fast`: an exact active-set method for the QP (:mod:`uavloc.region.lifted`). Each
+  step solves the problem on the constraints active so far plus the most violated one in closed
+  form (the optimum of a strictly concave objective on one, two or three planes is a projection of
+  a point onto a line or a point), so it ends in a handful of steps with the exact optimum and its
+  dual weights.
 
 All three agree to solver precision; tests check it on random regions of the paper's model.
 """
@@ -28,19 +29,16 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from itertools import combinations
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import nnls
 
+from uavloc.region.lifted import INFEASIBLE, OPTIMAL, LiftedRows, active_weights, max_excess
 from uavloc.region.region import ConfidenceRegion
 
 FloatArray = NDArray[np.float64]
-Plane = tuple[float, float, float, float]  # u_x, u_y, k, sigma (scaled coordinates)
-
-OPTIMAL, INFEASIBLE, UNBOUNDED, UNDEFINED = "optimal", "infeasible", "unbounded", "undefined"
+UNBOUNDED, UNDEFINED = "unbounded", "undefined"
 
 
 @dataclass(frozen=True)
@@ -145,25 +143,19 @@ def scale_region(
     By default it is centred on the smallest outer disk (the region lies in it) and scaled by
     its radius, so that the binding constraints are O(1).
     """
-    outer_or_inf = np.where(np.isfinite(region.outer_m), region.outer_m, np.inf)
-    tightest = int(np.argmin(outer_or_inf))
+    tightest = int(np.argmin(region.outer_m))  # outer radii are finite or +inf
+    smallest = float(region.outer_m[tightest])
+    bounded = math.isfinite(smallest)
     if origin is None:
         # The region lies in its smallest outer disk: centre and scale on it (as the fast path).
-        origin = (
-            region.centers_m[tightest]
-            if np.isfinite(outer_or_inf[tightest])
-            else region.centers_m.mean(axis=0)
-        )
+        origin = region.centers_m[tightest] if bounded else region.centers_m.mean(axis=0)
     if scale is None:
-        finite = region.outer_m[np.isfinite(region.outer_m)]
-        largest = float(finite.max()) if finite.size else 1.0
-        smallest = float(outer_or_inf[tightest]) if finite.size else 1.0
-        scale = max(smallest, 1e-6 * largest, 1e-12)
+        largest = float(np.max(region.outer_m, where=np.isfinite(region.outer_m), initial=1.0))
+        scale = max(smallest, 1e-6 * largest, 1e-12) if bounded else 1.0
     u = (region.centers_m - origin) / scale
     dist = np.hypot(u[:, 0], u[:, 1])
     inner, outer = region.inner_m / scale, region.outer_m / scale
-    with np.errstate(invalid="ignore"):
-        b = (outer - dist) * (outer + dist)
+    b = (outer - dist) * (outer + dist)  # +inf for a missing outer bound
     return ScaledRegion(origin, scale, u, inner, outer, (inner - dist) * (inner + dist), b)
 
 
@@ -213,41 +205,8 @@ def relaxed_fast(region: ConfidenceRegion, tol: float = 1e-12) -> RelaxedCircle:
     tightest = int(np.argmin(np.where(finite, outer_m, np.inf)))
     origin = centers[tightest]
     scale = max(float(outer_m[tightest]), 1e-6 * float(outer_m[finite].max()), 1e-12)
-    u = (centers - origin) / scale
-    uu = u[:, 0] * u[:, 0] + u[:, 1] * u[:, 1]
-    # Rows 0..K-1 are the outer bounds, K..2K-1 the inner ones: sigma (w - 2 u.s) <= sigma k.
-    # A missing outer bound has k = inf and an inner radius 0 only restates w >= |s|^2 - |s - u|^2
-    # (slack whenever R^2 >= 0), so every annulus keeps both rows and no index bookkeeping is needed.
-    kk = np.concatenate([(outer_m / scale) ** 2 - uu, (inner_m / scale) ** 2 - uu])
-    g = np.empty((2 * k, 3))
-    g[:k, :2] = -2.0 * u
-    g[k:, :2] = 2.0 * u
-    g[:k, 2] = 1.0
-    g[k:, 2] = -1.0
-    h = np.concatenate([kk[:k], -kk[k:]])
-    ux, uy, kl = u[:, 0].tolist() * 2, u[:, 1].tolist() * 2, kk.tolist()
-    planes = [(ux[i], uy[i], kl[i], 1.0 if i < k else -1.0) for i in range(2 * k)]
-
-    active = [int(np.argmin(outer_m))]
-    x = _plane_optimum([planes[active[0]]])
-    assert x is not None
-    status = OPTIMAL
-    for _ in range(8 * k + 10):
-        viol = g @ x - h
-        worst = int(viol.argmax())
-        if viol[worst] <= tol:
-            break
-        x_new, active_new = _add_constraint(active, worst, planes, tol)
-        if x_new is None:
-            status = INFEASIBLE
-            break
-        x, active = x_new, active_new
-    else:  # pragma: no cover - the strict decrease bounds the loop far below this cap
-        status = "iteration_limit"
-
-    r2 = x[2] - x[0] * x[0] - x[1] * x[1]
-    if status == OPTIMAL and r2 < -tol:
-        status = INFEASIBLE  # the polyhedron is not empty, but w >= |s|^2 cannot hold
+    rows = LiftedRows.of((centers - origin) / scale, inner_m / scale, outer_m / scale)
+    x, active, status = max_excess(rows, tightest, tol)
     if status != OPTIMAL:
         return RelaxedCircle(
             None,
@@ -258,105 +217,13 @@ def relaxed_fast(region: ConfidenceRegion, tol: float = 1e-12) -> RelaxedCircle:
             method="fast",
             solve_s=time.perf_counter() - t0,
         )
-    radius = math.sqrt(max(r2, 0.0)) * scale
+    radius = math.sqrt(max(x[2] - x[0] * x[0] - x[1] * x[1], 0.0)) * scale
     weights = np.zeros(2 * k)
-    weights[active] = _active_weights(active, planes, x, g)
+    weights[active] = active_weights(active, rows, x)
     phi, omega = weights[:k], weights[k:]
     center = np.array([x[0] * scale + float(origin[0]), x[1] * scale + float(origin[1])])
     iso = np.array([[0.5 * radius * radius, 0.0], [0.0, 0.5 * radius * radius]])  # docs/decisions.md
     return RelaxedCircle.optimal(center, radius, "fast", phi, omega, 1.0, iso, time.perf_counter() - t0)
-
-
-def _active_weights(
-    active: list[int], planes: list[Plane], x: tuple[float, float, float], g: FloatArray
-) -> list[float]:
-    """Dual weights of the active constraints from stationarity ``(-2 s, 1) = sum_i lambda_i g_i``.
-
-    With ``w`` eliminated this is ``sum_i sigma_i lambda_i = 1`` and ``sum_i sigma_i lambda_i u_i = s``:
-    ``s`` as an affine combination of the active centres. Solved in closed form for one or two
-    active constraints and for three independent ones; degenerate cases go to NNLS.
-    """
-    if len(active) == 1:
-        return [1.0]
-    sx, sy = x[0], x[1]
-    if len(active) == 2:
-        (ux, uy, _, s1), (vx, vy, _, s2) = planes[active[0]], planes[active[1]]
-        dx, dy = ux - vx, uy - vy
-        n2 = dx * dx + dy * dy
-        if n2 > 1e-24:
-            a = ((sx - vx) * dx + (sy - vy) * dy) / n2  # s = a u + (1 - a) v
-            lam = [a * s1, (1.0 - a) * s2]
-            if min(lam) >= -1e-9:
-                return [max(v, 0.0) for v in lam]
-    elif len(active) == 3:
-        (ax_, ay_, _, s1), (bx, by, _, s2), (cx, cy, _, s3) = (planes[i] for i in active)
-        det = (bx - ax_) * (cy - ay_) - (by - ay_) * (cx - ax_)
-        if abs(det) > 1e-14:
-            # barycentric coordinates of s in the triangle of the three centres
-            lb = ((sx - ax_) * (cy - ay_) - (sy - ay_) * (cx - ax_)) / det
-            lc = ((bx - ax_) * (sy - ay_) - (by - ay_) * (sx - ax_)) / det
-            lam = [(1.0 - lb - lc) * s1, lb * s2, lc * s3]
-            if min(lam) >= -1e-9:
-                return [max(v, 0.0) for v in lam]
-    lam, _ = nnls(g[active].T, np.array([-2.0 * sx, -2.0 * sy, 1.0]))
-    return lam.tolist()
-
-
-def _plane_optimum(planes: list[Plane]) -> tuple[float, float, float] | None:
-    """Maximize ``w - |s|^2`` with every given constraint tight: ``w = k_i + 2 u_i.s``.
-
-    On the first plane the objective is ``k_1 + |u_1|^2 - |s - u_1|^2``; the other planes add the
-    linear equations ``2 (u_1 - u_j).s = k_j - k_1``, so the optimum projects ``u_1`` onto their
-    solution set. Returns None if the equations are inconsistent or degenerate.
-    """
-    ux, uy, k1 = planes[0][:3]
-    if len(planes) == 1:
-        sx, sy = ux, uy
-    elif len(planes) == 2:
-        vx, vy, kj = planes[1][:3]
-        ax, ay, b = 2.0 * (ux - vx), 2.0 * (uy - vy), kj - k1
-        n2 = ax * ax + ay * ay
-        if n2 <= 1e-24:
-            return None
-        f = (b - ax * ux - ay * uy) / n2
-        sx, sy = ux + f * ax, uy + f * ay
-    else:
-        (vx, vy, kj), (zx, zy, kl) = planes[1][:3], planes[2][:3]
-        a11, a12, b1 = 2.0 * (ux - vx), 2.0 * (uy - vy), kj - k1
-        a21, a22, b2 = 2.0 * (ux - zx), 2.0 * (uy - zy), kl - k1
-        det = a11 * a22 - a12 * a21
-        if abs(det) <= 1e-14 * (a11 * a11 + a12 * a12 + a21 * a21 + a22 * a22 + 1e-300):
-            return None
-        sx = (b1 * a22 - a12 * b2) / det
-        sy = (a11 * b2 - a21 * b1) / det
-    return sx, sy, k1 + 2.0 * (ux * sx + uy * sy)
-
-
-def _add_constraint(
-    active: list[int], new: int, planes: list[Plane], tol: float
-) -> tuple[tuple[float, float, float] | None, list[int]]:
-    """Optimum over ``active + [new]`` with ``new`` tight, and the constraints tight there.
-
-    Every feasible candidate's value is at most the optimum and the optimum is a candidate, so the
-    candidates are tried in decreasing value and the first feasible one wins. Only a degenerate
-    (over-determined) optimum needs the fallback over all subsets of the pool.
-    """
-    pool = [*active, new]
-    pool_planes = [planes[i] for i in pool]
-    first = ((new, *rest) for size in (0, 1, 2) for rest in combinations(active, size))
-    fallback = (c for size in (1, 2, 3) for c in combinations(pool, size))
-    for attempt in (first, fallback):
-        cands = []
-        for subset in attempt:
-            x = _plane_optimum([planes[i] for i in subset])
-            if x is not None:
-                cands.append((x[2] - x[0] * x[0] - x[1] * x[1], x))
-        cands.sort(key=lambda c: -c[0])
-        for _, (sx, sy, w) in cands:
-            slack = [sig * (w - 2.0 * (ux * sx + uy * sy) - kk) for ux, uy, kk, sig in pool_planes]
-            if max(slack) <= tol:
-                return (sx, sy, w), [i for i, v in zip(pool, slack, strict=True) if v >= -1e3 * tol]
-    return None, active
 
 
 # --------------------------------------------------------------------------- cvxpy reference paths

@@ -13,9 +13,11 @@ Gaussian samples with the SDP's mean and covariance and keeping the best sample 
 
 Decisions (the paper does not say): the SDP's own mean is the first candidate (it is the exact
 answer when the SDP solution has rank one); if no candidate lies in ``S_n`` the one with the
-smallest constraint violation is returned and ``in_region`` is False. The covariance is whatever
-the solver returns, since only its trace is determined: the exact counterparts in
-:mod:`uavloc.region.exact` avoid that arbitrariness.
+smallest constraint violation is returned and ``in_region`` is False. Only the covariance's trace
+is determined by the SDPs (``W`` enters them through ``Tr(W)`` alone), and a solver returns some
+member of that optimal face; every path samples its rotation-invariant member ``(Tr / 2) I``, so
+the result does not depend on the solver (``docs/decisions.md``). The exact counterparts in
+:mod:`uavloc.region.exact` avoid sampling altogether.
 """
 
 from __future__ import annotations
@@ -27,8 +29,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from uavloc.region.lifted import LiftedRows, min_distance
 from uavloc.region.region import ConfidenceRegion
 from uavloc.region.relaxed import OPTIMAL, RelaxedCircle, scale_region, sdp_range_constraints, solve_conic
+from uavloc.settings import SolverPath
 
 FloatArray = NDArray[np.float64]
 
@@ -59,14 +63,17 @@ class SampledPoint:
 
 
 def _gaussian_candidates(
-    rng: np.random.Generator, mean: FloatArray, cov: FloatArray, count: int
+    rng: np.random.Generator, mean: FloatArray, spread_m2: float, count: int
 ) -> FloatArray:
-    """``count`` draws of N(mean, cov) after the mean itself; cov is symmetrized and clipped to PSD."""
-    sym = 0.5 * (cov + cov.T)
-    vals, vecs = np.linalg.eigh(sym)
-    root = vecs * np.sqrt(np.clip(vals, 0.0, None))
-    draws = mean + rng.standard_normal((count, 2)) @ root.T
-    return np.vstack([mean[None, :], draws])
+    """The mean, then ``count`` draws of ``N(mean, (spread / 2) I)`` (``spread`` the covariance's trace).
+
+    The draws are taken from ``rng`` whatever the spread is, so the stream advances alike on every
+    path; a zero spread (a rank-one SDP solution) gives the mean alone.
+    """
+    normals = rng.standard_normal((count, 2))
+    if spread_m2 <= 0.0:
+        return mean[None, :].copy()
+    return np.vstack([mean[None, :], mean + math.sqrt(0.5 * spread_m2) * normals])
 
 
 def _pick(region: ConfidenceRegion, cand: FloatArray, score: FloatArray) -> tuple[FloatArray, bool, int]:
@@ -84,30 +91,43 @@ def project_by_sampling(
     rng: np.random.Generator,
     num_samples: int = 200,
     solver: str = "CLARABEL",
+    solver_path: SolverPath = "fast",
 ) -> SampledPoint:
     """The paper's projection of ``point_m`` onto ``region``: SDP relaxation + Gaussian sampling.
 
-    Solves ``min Tr(P) - 2 s_hat.p + |s_hat|^2`` subject to ``[[P, p], [p^T, 1]] >= 0`` and
-    ``I_k^2 <= |u_k|^2 - 2 u_k.p + Tr(P) <= O_k^2`` (centred on ``s_hat`` and scaled), then draws
-    ``num_samples`` points from ``N(p, P - p p^T)``.
+    The SDP ``min Tr(P) - 2 s_hat.p + |s_hat|^2`` subject to ``[[P, p], [p^T, 1]] >= 0`` and
+    ``I_k^2 <= |u_k|^2 - 2 u_k.p + Tr(P) <= O_k^2`` (centred on ``s_hat`` and scaled), then
+    ``num_samples`` draws with the mean ``p`` and the covariance's trace ``Tr(P - p p^T)`` (see the
+    module docstring). Like (16) it depends on ``P`` only through ``Tr(P)``: the fast path solves
+    that 3-variable problem exactly (:func:`uavloc.region.lifted.min_distance`); the reference path
+    solves the SDP in cvxpy with ``solver`` (``solver_path="reference"``).
     """
-    import cvxpy as cp
-
     t0 = time.perf_counter()
     target = np.asarray(point_m, dtype=float)
     if len(region) == 0:
         return SampledPoint(target.copy(), True, 1, "optimal", time.perf_counter() - t0)
-    sc = scale_region(region, origin=target)
-    p_mat, p, cons = sdp_range_constraints(sc)
-    prob = cp.Problem(cp.Minimize(cp.trace(p_mat)), cons)  # the target is the origin here
-    status = solve_conic(prob, solver)
+    if solver_path == "reference":
+        import cvxpy as cp
+
+        sc = scale_region(region, origin=target)  # the target is the origin here
+        p_mat, p, cons = sdp_range_constraints(sc)
+        prob = cp.Problem(cp.Minimize(cp.trace(p_mat)), cons)
+        status = solve_conic(prob, solver)
+        if status == OPTIMAL:
+            mean_s = np.asarray(p.value, dtype=float)
+            spread = float(np.trace(p_mat.value)) - float(mean_s @ mean_s)
+    else:
+        # Centred on the smallest outer disk, as the relaxed circle: the binding rows are O(1).
+        sc = scale_region(region)
+        t = (target - sc.origin) / sc.scale
+        x, status = min_distance(LiftedRows.of(sc.u, sc.inner, sc.outer), (float(t[0]), float(t[1])), 1e-12)
+        mean_s = np.array(x[:2])
+        spread = x[2] - x[0] * x[0] - x[1] * x[1]
     if status != OPTIMAL:
         # Nothing to sample from: fall back on the point itself (flagged as not in the region).
         inside = bool(region.contains(target))
         return SampledPoint(target.copy(), inside, int(inside), status, time.perf_counter() - t0)
-    mean_s = np.asarray(p.value, dtype=float)
-    cov_s = np.asarray(p_mat.value, dtype=float) - np.outer(mean_s, mean_s)
-    cand = _gaussian_candidates(rng, mean_s * sc.scale + sc.origin, cov_s * sc.scale**2, num_samples)
+    cand = _gaussian_candidates(rng, mean_s * sc.scale + sc.origin, spread * sc.scale**2, num_samples)
     best, inside, count = _pick(region, cand, np.linalg.norm(cand - target, axis=1))
     return SampledPoint(best, inside, count, status, time.perf_counter() - t0)
 
@@ -120,13 +140,14 @@ def extreme_point_by_sampling(
 ) -> SampledPoint:
     """Algorithm 2's extreme point ``s_{n-1}``: the feasible sample farthest from the relaxed centre.
 
-    Samples ``N(s, W - s s^T)`` with ``(s, W)`` from the relaxed problem (16) (``relaxed.cov_m2``).
+    Samples around ``s`` with the trace ``Tr(W - s s^T) = R^2`` of the relaxed problem (16) (see the
+    module docstring), so any solver of (16) gives the same candidates.
     """
     t0 = time.perf_counter()
-    if not relaxed.ok or relaxed.cov_m2 is None or relaxed.center_m is None:
+    if not relaxed.ok or relaxed.center_m is None:
         center = np.full(2, math.nan) if relaxed.center_m is None else np.asarray(relaxed.center_m)
         return SampledPoint(center, False, 0, relaxed.status, time.perf_counter() - t0)
     center = np.asarray(relaxed.center_m, dtype=float)
-    cand = _gaussian_candidates(rng, center, relaxed.cov_m2, num_samples)
+    cand = _gaussian_candidates(rng, center, relaxed.radius_m**2, num_samples)
     best, inside, count = _pick(region, cand, -np.linalg.norm(cand - center, axis=1))
     return SampledPoint(best, inside, count, relaxed.status, time.perf_counter() - t0)
