@@ -22,7 +22,8 @@ from uavloc.planners import (
     make_planner,
     project_to_step_set,
 )
-from uavloc.planners.aco import _direct_weights, _Frame, _known_terms, _PenaltyWeightStep
+from uavloc.planners.aco import _direct_weights, _Frame, _known_terms
+from uavloc.planners.aco_blocks import PenaltyWeightStep, penalty_weights_fast
 from uavloc.planners.sca import SCASettings, sca_objective
 from uavloc.region import relaxed_fast
 from uavloc.scenario import Scenario
@@ -96,11 +97,14 @@ def test_penalty_block_matches_the_dual_in_the_large_penalty_limit(model):
     pred = OuterRadiusModel.of(sc, model).in_units_of(sc.step_m)
     _, _, exact_value, _ = _direct_weights(summary.region, u_new, pred, frame, use_inner=True)
     u_k, b_k, a_k = _known_terms(summary.region, frame, use_inner=True)
-    step = _PenaltyWeightStep(u_k, b_k, a_k, 1, pred, ACOSettings(c1=1e5, c2=1e5), use_inner=True)
+    step = PenaltyWeightStep(u_k, b_k, a_k, 1, pred, 1e5, 1e5, use_inner=True)
     _, _, value = step.solve(frame.to(u_new))
     # The penalty problem relaxes the coupling, so it lies a little below the dual, by O(1/c).
     assert value == pytest.approx(exact_value, rel=2e-3)
     assert value <= exact_value * (1 + 1e-6)
+    # The fast path (one Clarabel call on a hand-built conic form) solves the same problem.
+    *_, fast_value = penalty_weights_fast(u_k, b_k, a_k, frame.to(u_new), pred, 1e5, 1e5, True)
+    assert fast_value == pytest.approx(value, rel=1e-6)
 
 
 def test_direct_weights_are_the_relaxed_dual_of_the_predicted_region():

@@ -32,18 +32,26 @@ Algorithm 1 starts each step from one step toward the estimate.
 
 from __future__ import annotations
 
-import contextlib
 from dataclasses import dataclass
-from typing import Any, ClassVar, Literal
+from functools import partial
+from typing import ClassVar, Literal
 
 import numpy as np
 from cvxpy.error import SolverError
 from numpy.typing import NDArray
 
 from uavloc.errors import ConfigError
+from uavloc.planners.aco_blocks import (
+    DirectWaypointStep,
+    PenaltyWaypointStep,
+    PenaltyWeightStep,
+    direct_waypoints_fast,
+    penalty_waypoints_fast,
+    penalty_weights_fast,
+)
 from uavloc.planners.base import Observation, Plan, Planner
 from uavloc.planners.stepset import project_to_step_set, toward
-from uavloc.region import ConfidenceRegion, relaxed_fast
+from uavloc.region import ConfidenceRegion, relaxed_dual, relaxed_fast
 from uavloc.scenario import Scenario
 from uavloc.sensing import OUTER_MODELS, OuterModelName, OuterRadiusModel
 
@@ -116,12 +124,18 @@ def _known_terms(region: ConfidenceRegion, frame: _Frame, use_inner: bool) -> tu
 
 # --------------------------------------------------------------------------- direct formulation
 def _direct_weights(
-    known: ConfidenceRegion, new_u: FloatArray, pred: OuterRadiusModel, frame: _Frame, use_inner: bool
+    known: ConfidenceRegion,
+    new_u: FloatArray,
+    pred: OuterRadiusModel,
+    frame: _Frame,
+    use_inner: bool,
+    reference: bool = False,
 ) -> tuple[FloatArray, FloatArray, float, float]:
     """Block 1 of the direct formulation: the exact dual (17) of the predicted region.
 
     Returns the weights ``phi`` (known then new), ``omega`` (known), the optimal value ``R^2``
-    (scaled) and ``t`` (1 at any optimum with ``R > 0``).
+    (scaled) and ``t`` (1 at any optimum with ``R > 0``). The fast path solves it exactly
+    (:func:`~uavloc.region.relaxed_fast`); the reference path solves the dual (17) in cvxpy.
     """
     dist = np.hypot(*frame.to(new_u).T)
     inner = known.inner_m if use_inner else np.zeros(len(known))
@@ -131,187 +145,10 @@ def _direct_weights(
     predicted = ConfidenceRegion(
         predicted.centers_m, np.concatenate([inner, np.zeros(len(new_u))]), predicted.outer_m
     )
-    sol = relaxed_fast(predicted)
+    sol = relaxed_dual(predicted) if reference else relaxed_fast(predicted)
     if not sol.ok:
         raise RuntimeError(f"predicted relaxed problem is {sol.status}")
     return sol.phi, sol.omega[: len(known)], (sol.radius_m / frame.scale) ** 2, 1.0
-
-
-def _chained_steps(u: Any, start: Any, lo: Any, hi: Any) -> list[Any]:
-    """Constraints of ``u in U``: steps of at most one (step units) from ``start`` and in the area."""
-    import cvxpy as cp
-
-    m = u.shape[0]
-    steps = [cp.norm(u[0] - start) <= 1.0]
-    steps += [cp.norm(u[i] - u[i - 1]) <= 1.0 for i in range(1, m)]
-    ones = np.ones((m, 1))
-    return [
-        *steps,
-        u >= ones @ cp.reshape(lo, (1, 2), order="C"),
-        u <= ones @ cp.reshape(hi, (1, 2), order="C"),
-    ]
-
-
-class _DirectWaypointStep:
-    """Block 2 of the direct formulation for ``m`` waypoints chained from ``u_{n-1}``, in cvxpy.
-
-    ``min |v + sum_n phi_n u_n|^2 + sum_n phi_n (a D_n^3 + b D_n^4) + eps |u - u_cur|^2`` over the
-    chained step disks and the area. ``v`` collects the known annuli; compiled once per shape.
-    """
-
-    def __init__(self, m: int, pred: OuterRadiusModel) -> None:
-        import cvxpy as cp
-
-        self.u = cp.Variable((m, 2))
-        self.v = cp.Parameter(2)
-        self.phi = cp.Parameter(m, nonneg=True)
-        self.cur = cp.Parameter((m, 2))
-        self.start = cp.Parameter(2)
-        self.lo = cp.Parameter(2)
-        self.hi = cp.Parameter(2)
-        self.eps = cp.Parameter(nonneg=True)
-        big_d = (
-            cp.norm(cp.hstack([self.u, np.full((m, 1), pred.height_m)]), 2, axis=1)
-            if pred.height_m
-            else cp.norm(self.u, 2, axis=1)
-        )
-        cost = cp.sum_squares(self.v + self.phi @ self.u)
-        cost += self.phi @ (pred.a * cp.power(big_d, 3) + pred.b * cp.power(big_d, 4))
-        cost += self.eps * cp.sum_squares(self.u - self.cur)
-        self.problem = cp.Problem(cp.Minimize(cost), _chained_steps(self.u, self.start, self.lo, self.hi))
-
-    def solve(
-        self,
-        v: FloatArray,
-        phi: FloatArray,
-        cur: FloatArray,
-        start: FloatArray,
-        lo: FloatArray,
-        hi: FloatArray,
-    ) -> FloatArray:
-        self.v.value, self.phi.value, self.cur.value = v, np.maximum(phi, 0.0), cur
-        self.start.value, self.lo.value, self.hi.value = start, lo, hi
-        # A proximal weight far below the objective's scale: it only breaks ties (phi_n = 0).
-        self.eps.value = 1e-9
-        self.problem.solve(solver="CLARABEL")
-        if self.u.value is None:
-            raise RuntimeError(f"waypoint step status {self.problem.status}")
-        return np.asarray(self.u.value, dtype=float)
-
-
-# --------------------------------------------------------------------------- penalty formulation
-class _PenaltyWeightStep:
-    """Block 1 of the paper's penalized P3/P4: weights and ``z`` for fixed waypoints, in cvxpy.
-
-    Variables: ``phi_k, omega_k >= 0`` of the known annuli, ``z_n``, ``phi_n >= 0`` of the new
-    ones, ``t >= 1``. Objective, with ``S = sum_k (phi_k - omega_k)``::
-
-        sum_k (phi_k b_k - omega_k a_k) + |sum_k (phi_k - omega_k) u_k + sum_n z_n|^2 / t
-        + c1 sum_n |z_n - phi_n u_n|^2 + c2 (S + sum_n phi_n - t)^2
-        + sum_n [a r_n^3 / phi_n^2 + b r_n^4 / phi_n^3]   (r_n >= |(z_n, phi_n height)|)
-
-    (the terms ``phi |p|^2 - 2 z.p`` of (21) vanish with ``p`` at the origin).
-    """
-
-    def __init__(
-        self,
-        u_known: FloatArray,
-        b_known: FloatArray,
-        a_known: FloatArray,
-        m: int,
-        pred: OuterRadiusModel,
-        settings: ACOSettings,
-        use_inner: bool,
-    ) -> None:
-        import cvxpy as cp
-
-        k = len(u_known)
-        self.u_new = cp.Parameter((m, 2))
-        self.phi_k = cp.Variable(k, nonneg=True)
-        self.omega_k = cp.Variable(k, nonneg=True)
-        self.z = cp.Variable((m, 2))
-        self.phi_n = cp.Variable(m, nonneg=True)
-        self.t = cp.Variable()
-        r = cp.Variable(m, nonneg=True)
-        tau3 = cp.Variable(m, nonneg=True)
-        tau4 = cp.Variable(m, nonneg=True)
-        net = self.phi_k - self.omega_k
-        finite = np.isfinite(b_known)
-        b = np.where(finite, b_known, 0.0)
-        objective = b @ self.phi_k - a_known @ self.omega_k
-        objective += cp.quad_over_lin(u_known.T @ net + cp.sum(self.z, axis=0), self.t)
-        phi_cols = cp.reshape(self.phi_n, (m, 1), order="C") @ np.ones((1, 2))
-        objective += settings.c1 * cp.sum_squares(self.z - cp.multiply(phi_cols, self.u_new))
-        objective += settings.c2 * cp.square(cp.sum(net) + cp.sum(self.phi_n) - self.t)
-        objective += pred.a * cp.sum(tau3) + pred.b * cp.sum(tau4)
-        cons = [self.t >= 1]
-        if not np.all(finite):
-            cons.append(self.phi_k[np.flatnonzero(~finite)] == 0)
-        if not use_inner:
-            cons.append(self.omega_k == 0)
-        for i in range(m):
-            lifted = cp.hstack([self.z[i], pred.height_m * self.phi_n[i]]) if pred.height_m else self.z[i]
-            cons += [
-                cp.norm(lifted) <= r[i],
-                cp.PowCone3D(tau3[i], self.phi_n[i], r[i], 1.0 / 3.0),
-                cp.PowCone3D(tau4[i], self.phi_n[i], r[i], 1.0 / 4.0),
-            ]
-        self.problem = cp.Problem(cp.Minimize(objective), cons)
-
-    def solve(self, u_new: FloatArray) -> tuple[FloatArray, FloatArray, float]:
-        import cvxpy as cp
-
-        self.u_new.value = u_new
-        with contextlib.suppress(cp.error.SolverError):
-            self.problem.solve(solver="CLARABEL")
-        if self.problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
-            # Clarabel stalls on a few penalty problems (conditioning, not infeasibility): try SCS.
-            self.problem.solve(solver="SCS", eps_abs=1e-9, eps_rel=1e-9, max_iters=20_000)
-        if self.z.value is None or self.problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
-            raise RuntimeError(f"ACO weight step status {self.problem.status}")
-        return (
-            np.asarray(self.z.value, dtype=float),
-            np.maximum(np.asarray(self.phi_n.value, dtype=float), 0.0),
-            float(self.problem.value),
-        )
-
-
-class _PenaltyWaypointStep:
-    """Block 2 of the penalized problem for ``m > 1`` chained waypoints: ``min sum_n |z_n - phi_n u_n|^2``.
-
-    That is ``sum_n phi_n^2 |u_n - z_n / phi_n|^2`` over the chained step disks and the area.
-    """
-
-    def __init__(self, m: int) -> None:
-        import cvxpy as cp
-
-        self.u = cp.Variable((m, 2))
-        # sum_n w_n |u_n - target_n|^2 written as |sqrt(w) u - sqrt(w) target|^2 keeps it DPP.
-        self.root_w = cp.Parameter((m, 1), nonneg=True)
-        self.scaled_target = cp.Parameter((m, 2))
-        self.start, self.lo, self.hi = cp.Parameter(2), cp.Parameter(2), cp.Parameter(2)
-        cost = cp.sum_squares(cp.multiply(self.root_w @ np.ones((1, 2)), self.u) - self.scaled_target)
-        self.problem = cp.Problem(cp.Minimize(cost), _chained_steps(self.u, self.start, self.lo, self.hi))
-
-    def solve(
-        self,
-        z: FloatArray,
-        phi: FloatArray,
-        cur: FloatArray,
-        start: FloatArray,
-        lo: FloatArray,
-        hi: FloatArray,
-    ) -> FloatArray:
-        active = phi > 1e-9
-        target = np.where(active[:, None], z / np.where(active, phi, 1.0)[:, None], cur)  # z_n / phi_n
-        root_w = np.where(active, phi, 1e-5)[:, None]  # weight phi_n^2 (a vanishing tie-breaker if 0)
-        self.root_w.value = root_w
-        self.scaled_target.value = root_w * target
-        self.start.value, self.lo.value, self.hi.value = start, lo, hi
-        self.problem.solve(solver="CLARABEL")
-        if self.u.value is None:
-            raise RuntimeError(f"ACO waypoint step status {self.problem.status}")
-        return np.asarray(self.u.value, dtype=float)
 
 
 # --------------------------------------------------------------------------- the ACO loop
@@ -323,11 +160,14 @@ def _aco(
     scenario: Scenario,
     settings: ACOSettings,
     use_inner: bool,
+    solver_path: str = "fast",
 ) -> tuple[FloatArray, str, int, tuple[float, ...]]:
     """Run ACO for the waypoints ``init_m`` (shape (m, 2)) chained from ``start_m``.
 
-    Returns the waypoints (metres), the status, the iterations and the objective after each.
+    Returns the waypoints (metres), the status, the iterations and the objective after each. The
+    blocks are solved by the fast path or by their cvxpy models (``solver_path="reference"``).
     """
+    reference = solver_path == "reference"
     frame = _Frame(np.asarray(point_m, dtype=float), scenario.step_m)
     pred = OuterRadiusModel.of(scenario, settings.outer_model).in_units_of(scenario.step_m)
     m = len(init_m)
@@ -338,14 +178,18 @@ def _aco(
     objective: list[float] = []
     status = "iteration_limit"
     if settings.formulation == "direct":
-        step = _DirectWaypointStep(m, pred)
+        waypoints = (
+            DirectWaypointStep(m, pred).solve if reference else partial(direct_waypoints_fast, pred=pred)
+        )
         u_known = frame.to(known.centers_m)
         k = len(known)
-        phi, omega, value, _t = _direct_weights(known, frame.back(u), pred, frame, use_inner)
+        phi, omega, value, _t = _direct_weights(known, frame.back(u), pred, frame, use_inner, reference)
         objective.append(value)
         for _ in range(settings.max_iter):
-            nxt = step.solve(u_known.T @ (phi[:k] - omega), phi[k:], u, start, lo, hi)
-            phi_n, omega_n, value_n, _t = _direct_weights(known, frame.back(nxt), pred, frame, use_inner)
+            nxt = waypoints(u_known.T @ (phi[:k] - omega), phi[k:], u, start, lo, hi)
+            phi_n, omega_n, value_n, _t = _direct_weights(
+                known, frame.back(nxt), pred, frame, use_inner, reference
+            )
             if value_n > value:  # block 2 was solved only to the conic solver's tolerance: keep u
                 status = "converged"
                 break
@@ -358,10 +202,19 @@ def _aco(
         return frame.back(u), status, len(objective) - 1, tuple(objective)
 
     u_known, b_known, a_known = _known_terms(known, frame, use_inner)
-    weights = _PenaltyWeightStep(u_known, b_known, a_known, m, pred, settings, use_inner)
-    waypoint_step = None if single else _PenaltyWaypointStep(m)
+    if reference:
+        weights = PenaltyWeightStep(
+            u_known, b_known, a_known, m, pred, settings.c1, settings.c2, use_inner
+        ).solve
+        waypoint_step = None if single else PenaltyWaypointStep(m).solve
+    else:
+        weights = partial(
+            penalty_weights_fast, u_known, b_known, a_known, pred=pred, c1=settings.c1, c2=settings.c2
+        )
+        weights = partial(weights, use_inner=use_inner)
+        waypoint_step = None if single else penalty_waypoints_fast
     for _ in range(settings.max_iter):
-        z, phi, value = weights.solve(u)
+        z, phi, value = weights(u)
         if single:
             # min c1 |z - phi u|^2 over U_n: the projection of z / phi (no move if phi = 0).
             nxt = (
@@ -373,7 +226,7 @@ def _aco(
             )
         else:
             assert waypoint_step is not None
-            nxt = waypoint_step.solve(z, phi, u, start, lo, hi)
+            nxt = waypoint_step(z, phi, u, start, lo, hi)
         # The objective after block 2: block 1's value with the penalty term recomputed.
         value += settings.c1 * float(
             np.sum((z - phi[:, None] * nxt) ** 2) - np.sum((z - phi[:, None] * u) ** 2)
@@ -407,7 +260,14 @@ class Algorithm1(Planner):
         init = toward(estimate, obs.previous_m, sc)[None, :]
         try:
             u, status, iterations, objective = _aco(
-                obs.summary.region, init, obs.previous_m, estimate, sc, self.settings, use_inner=True
+                obs.summary.region,
+                init,
+                obs.previous_m,
+                estimate,
+                sc,
+                self.settings,
+                use_inner=True,
+                solver_path=self.solver_path,
             )
         except (RuntimeError, SolverError) as exc:
             # The predicted problem is infeasible (an empty region) or the conic solver failed:
@@ -452,6 +312,7 @@ class Baseline1(Planner):
                     sc,
                     self.settings,
                     use_inner=False,
+                    solver_path=self.solver_path,
                 )
             except (RuntimeError, SolverError) as exc:
                 path, status, iterations, objective = (

@@ -38,6 +38,9 @@ class Affine:
     def __sub__(self, other: Affine | float) -> Affine:
         return self + (-1.0) * other
 
+    def __rsub__(self, other: float) -> Affine:
+        return (-1.0) * self + other
+
     def __rmul__(self, scale: float) -> Affine:
         s = float(scale)
         return Affine({j: s * c for j, c in self.terms.items()}, s * self.const)

@@ -62,7 +62,7 @@ class CRBPlanner(Planner):
     def plan(self, obs: Observation) -> Plan:
         """Choose ``u_n`` (see the class docstring)."""
         sc, st = obs.scenario, self.settings
-        estimate = ml_estimate(obs.ranges, sc, st.grid_step_m)
+        estimate = ml_estimate(obs.ranges, sc, st.grid_step_m, solver_path=self.solver_path)
         base = fisher_information(estimate, obs.ranges.waypoints_m, obs.ranges.count, sc)
         m = sc.samples_per_waypoint
         cands = step_set_grid(obs.previous_m, sc, st.rings, st.angles)

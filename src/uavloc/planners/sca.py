@@ -20,6 +20,7 @@ the default); ``extreme="exact"`` takes the exact farthest point of ``S_{n-1}`` 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar, Literal
 
@@ -28,7 +29,9 @@ from numpy.typing import NDArray
 
 from uavloc.errors import ConfigError
 from uavloc.planners.base import Observation, Plan, Planner
+from uavloc.planners.stepset import minimize_over_step_set
 from uavloc.region import RegionSummary, extreme_point_by_sampling, farthest_point, relaxed_sdp
+from uavloc.region.relaxed import SOLVER_OPTIONS
 from uavloc.scenario import Scenario
 from uavloc.sensing import OUTER_MODELS, OuterModelName, OuterRadiusModel
 
@@ -76,18 +79,21 @@ class SCASettings:
             raise ConfigError(f"outer_model = {self.outer_model!r} must be one of {', '.join(OUTER_MODELS)}")
 
 
-def extreme_point(summary: RegionSummary, mode: str, rng: np.random.Generator, samples: int) -> FloatArray:
+def extreme_point(
+    summary: RegionSummary, mode: str, rng: np.random.Generator, samples: int, solver_path: str = "fast"
+) -> FloatArray:
     """Return the extreme point ``s_{n-1}`` of the region (see the module docstring).
 
-    Falls back to the exact farthest point when sampling finds no feasible sample, and to the
-    estimate when the region is empty.
+    The sampling draws around the relaxed circle of (16): the summary's (fast path) or a fresh SDP
+    solve (``solver_path="reference"``, the paper's formulation). Falls back to the exact farthest
+    point when sampling finds no feasible sample, and to the estimate when the region is empty.
     """
     region = summary.region
     if summary.empty:
         return summary.estimate_m.copy()
     center = summary.relaxed.center_m if summary.relaxed.ok else summary.exact.center_m  # type: ignore[union-attr]
     if mode == "sampling":
-        sdp = relaxed_sdp(region, refine=False)
+        sdp = relaxed_sdp(region, refine=False) if solver_path == "reference" else summary.relaxed
         source = sdp if sdp.ok else summary.relaxed
         res = extreme_point_by_sampling(region, source, rng, samples)
         if res.in_region:
@@ -104,8 +110,46 @@ def sca_objective(u: FloatArray, estimate: FloatArray, extreme: FloatArray, mode
     return float(model.outer_sq_m2(d)) - float(np.sum((u - extreme) ** 2))
 
 
+def sca_step_fast(
+    previous: FloatArray,
+    estimate: FloatArray,
+    grad: FloatArray,
+    current: FloatArray,
+    scenario: Scenario,
+    model: OuterRadiusModel,
+) -> FloatArray:
+    """The convex SCA subproblem ``min_u f1(u) - g.u`` over ``U_n``, solved directly (the fast path).
+
+    ``f1 = rho^2 + a D^3 + b D^4`` with ``rho = |u - p|`` and ``D = sqrt(rho^2 + H^2)``, so
+    ``grad f1 = phi (u - p)`` with ``phi = 2 + 3 a D + 4 b D^2``, and
+    ``hess f1 = phi I + (3 a + 8 b D) (u - p)(u - p)^T / D``. Newton starts at the current iterate.
+    """
+    px, py = float(estimate[0]), float(estimate[1])
+    gx0, gy0 = float(grad[0]), float(grad[1])
+    a, b, h2 = model.a, model.b, model.height_m**2
+
+    def fgh(x: float, y: float) -> tuple[float, float, float, float, float, float]:
+        dx, dy = x - px, y - py
+        r2 = dx * dx + dy * dy
+        d = math.sqrt(r2 + h2)
+        phi = 2.0 + 3.0 * a * d + 4.0 * b * d * d
+        c = (3.0 * a + 8.0 * b * d) / d if d > 0.0 else 0.0
+        f = r2 + a * d**3 + b * d**4 - gx0 * x - gy0 * y
+        return f, phi * dx - gx0, phi * dy - gy0, phi + c * dx * dx, c * dx * dy, phi + c * dy * dy
+
+    x, y = minimize_over_step_set(
+        fgh,
+        (float(previous[0]), float(previous[1])),
+        scenario.step_m,
+        (0.0, 0.0),
+        scenario.area_m,
+        (float(current[0]), float(current[1])),
+    )
+    return np.array([x, y])
+
+
 class _SCAStep:
-    """The convex SCA subproblem, compiled once with cvxpy Parameters and re-solved per iterate.
+    """The convex SCA subproblem in cvxpy (the reference path), compiled once with Parameters.
 
     ``min_u f1(u) - g.u`` over ``U_n``, ``f1 = rho^2 + a D^3 + b D^4`` with ``rho = |u - p_proj|``
     (:class:`~uavloc.sensing.OuterRadiusModel`) and ``g = grad f2(u^(i-1))``. With
@@ -138,7 +182,7 @@ class _SCAStep:
         self.g.value = grad / s
         self.lo.value = -previous / s
         self.hi.value = (np.asarray(area) - previous) / s
-        self.problem.solve(solver="CLARABEL")
+        self.problem.solve(solver="CLARABEL", **SOLVER_OPTIONS["CLARABEL"])
         if self.u.value is None:
             raise RuntimeError(f"SCA subproblem status {self.problem.status}")
         return previous + np.asarray(self.u.value, dtype=float) * s
@@ -158,20 +202,24 @@ class Algorithm2(Planner):
         """Start a mission: forget any previous plan or compiled subproblem."""
         super().reset(scenario, rng)
         self._model = OuterRadiusModel.of(scenario, self.settings.outer_model)
-        self._step = _SCAStep(scenario, self._model)
+        self._step = _SCAStep(scenario, self._model) if self.solver_path == "reference" else None
 
     def plan(self, obs: Observation) -> Plan:
         """Choose ``u_n`` (see the class docstring)."""
         sc, st = obs.scenario, self.settings
-        assert self._step is not None and self._model is not None, "reset() was not called"
+        assert self._model is not None, "reset() was not called"
         model = self._model
         estimate = obs.summary.estimate_m
-        s = extreme_point(obs.summary, st.extreme, self.rng, st.samples)
+        s = extreme_point(obs.summary, st.extreme, self.rng, st.samples, self.solver_path)
         u = obs.previous_m.copy()  # u^(0): hover, always feasible
         objective = [sca_objective(u, estimate, s, model)]
         status = "iteration_limit"
         for _ in range(st.max_iter):
-            nxt = self._step.solve(obs.previous_m, estimate, 2.0 * (u - s), sc.area_m)  # grad f2 at u
+            grad = 2.0 * (u - s)  # of f2 at the iterate
+            if self.solver_path == "reference":
+                nxt = self._step.solve(obs.previous_m, estimate, grad, sc.area_m)
+            else:
+                nxt = sca_step_fast(obs.previous_m, estimate, grad, u, sc, model)
             val = sca_objective(nxt, estimate, s, model)
             if val > objective[-1]:  # the subproblem was solved inexactly: keep the better iterate
                 status = "converged"
@@ -199,7 +247,7 @@ class Baseline2(Planner):
         """Choose ``u_n`` (see the class docstring)."""
         sc, st = obs.scenario, self.settings
         estimate = obs.summary.estimate_m
-        s = extreme_point(obs.summary, st.extreme, self.rng, st.samples)
+        s = extreme_point(obs.summary, st.extreme, self.rng, st.samples, self.solver_path)
         step = sc.step_m
         moves = np.array([[0.0, 0.0], [step, 0.0], [-step, 0.0], [0.0, step], [0.0, -step]])
         cands = np.clip(obs.previous_m + moves, 0.0, np.asarray(sc.area_m))

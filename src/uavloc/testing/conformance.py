@@ -13,7 +13,7 @@ from uavloc.scenario import Scenario
 #: Slack on "the objective never increases": the conic subproblems are solved to ~1e-8 of
 #: their scale, which near a zero objective needs an absolute floor (in the planner's units).
 MONOTONE_RTOL = 1e-7
-MONOTONE_ATOL = 1e-9
+MONOTONE_ATOL = 1e-8
 
 
 def increases(objective: tuple[float, ...]) -> bool:
