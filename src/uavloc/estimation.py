@@ -178,7 +178,7 @@ def _range_crossings(stats: RangeStats, scenario: Scenario) -> FloatArray:
 
 
 #: Step fractions tried by the line search of :func:`_newton`, largest first.
-_HALVINGS = 0.5 ** np.arange(16)
+_HALVINGS = 0.5 ** np.arange(10)
 
 
 def _newton(
@@ -237,8 +237,9 @@ def _newton(
         length = np.hypot(step[:, 0], step[:, 1])
         step *= np.minimum(1.0, max_step_m / np.maximum(length, 1e-300))[:, None]
         slope = grad_x * step[:, 0] + grad_y * step[:, 1]
-        # Converged where the predicted decrease is below the rounding of L itself.
-        active &= -slope > 1e-15 * (1.0 + np.abs(val))
+        # Converged where Newton's predicted decrease is negligible: 1e-10 in L (a log-likelihood)
+        # is a position change of ~1e-6 m at the curvature of a thin annulus.
+        active &= -slope > 1e-10
         if not active.any():
             break
         # Armijo backtracking, every halving of every start evaluated in one vectorized call.
