@@ -218,3 +218,36 @@ class OuterRadiusModel:
     def outer_m(self, ground_distance_m: ArrayLike) -> FloatArray:
         """The predicted outer ground radius ``O``, metres."""
         return np.sqrt(self.outer_sq_m2(ground_distance_m))
+
+
+def expected_annulus_m(ground_distance_m: ArrayLike, scenario: Scenario) -> tuple[FloatArray, FloatArray]:
+    """The inner and outer ground radii of the annulus a measurement is expected to give.
+
+    The interval (8) of a measurement at ground distance ``rho`` from the target, when the sample
+    mean equals the true slant range ``D = sqrt(rho^2 + h^2)`` and the sample deviation equals
+    ``sigma = eta D^2``: ``[D - t sigma / sqrt(M), D + t sigma / sqrt(M)]``, clamped at ``h``.
+    """
+    rho = np.asarray(ground_distance_m, dtype=float)
+    h = scenario.altitude_m
+    d = np.sqrt(h * h + rho * rho)
+    half = scenario.t_quantile * scenario.eta_per_m * d * d / np.sqrt(scenario.samples_per_waypoint)
+    return ground_radius_m(d - half, h), ground_radius_m(d + half, h)
+
+
+def best_ground_distance_m(scenario: Scenario) -> float:
+    """The ground distance at which the expected annulus is thinnest, metres.
+
+    The ground width grows like ``D^3 / rho`` (the slant half-width ``t eta D^2 / sqrt(M)`` divided
+    by ``dD/drho = rho / D``), so it is smallest near ``rho = h / sqrt(2)`` when the annulus is thin
+    (70.7 m for Table I); the exact minimum depends on ``h``, ``alpha`` and ``M`` and is found
+    numerically here.
+    """
+    from scipy.optimize import minimize_scalar
+
+    def width(rho: float) -> float:
+        inner, outer = expected_annulus_m(rho, scenario)
+        return float(outer - inner)
+
+    h = scenario.altitude_m
+    res = minimize_scalar(width, bounds=(1e-3 * h, 10.0 * h), method="bounded", options={"xatol": 1e-6 * h})
+    return float(res.x)

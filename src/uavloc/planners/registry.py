@@ -19,13 +19,14 @@ from importlib.metadata import EntryPoint, entry_points
 from uavloc.errors import ConfigError
 from uavloc.planners.aco import Algorithm1, Baseline1
 from uavloc.planners.base import Planner
+from uavloc.planners.exact import ExactPlanner
 from uavloc.planners.peers import CRBPlanner, LawnmowerPlanner, OrbitPlanner
 from uavloc.planners.sca import Algorithm2, Baseline2
 from uavloc.settings import SolverPath, check_fields
 
 ENTRY_POINT_GROUP = "uavloc.planners"
 
-#: The planners shipped with uavloc, by name: the paper's four schemes, then the peers.
+#: The planners shipped with uavloc, by name: the paper's four schemes, the peers, then ``exact``.
 BUILTIN_PLANNERS: dict[str, type[Planner]] = {
     cls.name: cls
     for cls in (
@@ -36,6 +37,7 @@ BUILTIN_PLANNERS: dict[str, type[Planner]] = {
         CRBPlanner,
         OrbitPlanner,
         LawnmowerPlanner,
+        ExactPlanner,
     )
 }
 

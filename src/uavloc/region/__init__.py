@@ -12,11 +12,13 @@ from uavloc.region.exact import (
     Arcs,
     Circle,
     arcs_of,
+    area_m2,
     boundary_arcs,
     chebyshev_circle,
     farthest_point,
     is_empty,
     project,
+    support_point,
 )
 from uavloc.region.region import ConfidenceRegion
 from uavloc.region.relaxed import RelaxedCircle, relaxed_circle, relaxed_dual, relaxed_fast, relaxed_sdp
@@ -30,6 +32,7 @@ __all__ = [
     "RelaxedCircle",
     "SampledPoint",
     "arcs_of",
+    "area_m2",
     "boundary_arcs",
     "chebyshev_circle",
     "extreme_point_by_sampling",
@@ -42,4 +45,5 @@ __all__ = [
     "relaxed_fast",
     "relaxed_sdp",
     "summarize",
+    "support_point",
 ]

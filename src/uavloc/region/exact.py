@@ -527,6 +527,49 @@ def farthest_point(region: RegionLike, point_m: ArrayLike) -> tuple[FloatArray, 
     return ends[i_end].copy(), float(end_d[i_end])
 
 
+def area_m2(region: RegionLike) -> float:
+    r"""Return the area of ``region`` in m^2 (0 if empty, ``inf`` if unbounded), exactly.
+
+    By Green's theorem, ``area = 1/2 \oint (x dy - y dx)`` over the boundary with the region on the
+    left: outer arcs run counter-clockwise and inner arcs clockwise. An arc of the circle
+    ``(c, r)`` from ``t0`` to ``t1`` contributes ``r^2 (t1 - t0) + r c_x (sin t1 - sin t0) -
+    r c_y (cos t1 - cos t0)``, halved; coordinates are taken about the arcs' mean centre so the
+    sum does not lose the region's small area to rounding of large coordinates.
+    """
+    arcs = arcs_of(region)
+    if arcs.count == 0:
+        return 0.0 if arcs.region.is_bounded or len(arcs.region) > 0 else math.inf
+    if not arcs.region.is_bounded:
+        return math.inf
+    c = arcs.centers_m - arcs.centers_m.mean(axis=0)
+    t0, t1, r = arcs.start_rad, arcs.start_rad + arcs.span_rad, arcs.radii_m
+    part = (
+        r * r * arcs.span_rad
+        + r * c[:, 0] * (np.sin(t1) - np.sin(t0))
+        - r * c[:, 1] * (np.cos(t1) - np.cos(t0))
+    )
+    return float(max(0.5 * np.sum(np.where(arcs.outer, part, -part)), 0.0))
+
+
+def support_point(region: RegionLike, direction: ArrayLike) -> FloatArray | None:
+    """Return the point of ``region`` farthest along ``direction`` (None if empty or unbounded).
+
+    Exact: on every boundary arc the candidate is the point of its circle in that direction when
+    it lies on the arc, and the arc's endpoints.
+    """
+    arcs = arcs_of(region)
+    if arcs.count == 0 or (len(arcs.region) > 0 and not arcs.region.is_bounded):
+        return None
+    d = np.asarray(direction, dtype=float)
+    d = d / max(float(np.hypot(*d)), 1e-300)
+    on_arc = arcs.contains_angle(np.full(arcs.count, math.atan2(d[1], d[0])))
+    tops = arcs.centers_m + arcs.radii_m[:, None] * d
+    height = np.where(on_arc, tops @ d, -np.inf)
+    ends = arcs.endpoints_m.reshape(-1, 2)
+    i_top, i_end = int(np.argmax(height)), int(np.argmax(ends @ d))
+    return tops[i_top].copy() if height[i_top] >= float(ends[i_end] @ d) else ends[i_end].copy()
+
+
 def project(region: RegionLike, point_m: ArrayLike) -> tuple[FloatArray, float] | None:
     """Return the point of ``region`` nearest to ``point_m`` and its distance (None if empty).
 

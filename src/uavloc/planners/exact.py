@@ -1,0 +1,207 @@
+"""The ``exact`` planner: the waypoint whose predicted region has the smallest exact Chebyshev radius.
+
+The paper's planners minimize the relaxed bound (16), which cannot tell a thin annulus from a disk
+(its inner radii are set to 0), so they hover. This planner works on the exact region ``S_{n-1}``
+(:mod:`uavloc.region.exact`) and never reads the target:
+
+1. **Prediction.** A measurement at ``u`` with the target at ``p`` is expected to give the annulus
+   of :func:`~uavloc.sensing.expected_annulus_m` around ``u``, at ground distance ``|u - p|``. The
+   predicted region is ``S_{n-1}`` intersected with it (:func:`~uavloc.region.exact.add_annulus`).
+2. **Robustness.** The target may be anywhere in ``S_{n-1}``, so the prediction is made for
+   several points of it (``hypotheses``): the Chebyshev centre projected onto the region, the two
+   ends of its longest extent, and its extremes across that extent. A candidate scores the largest
+   (``robust="max"``) or the mean predicted radius over them.
+3. **Candidates.** The thinnest annulus is measured at the ground distance
+   :func:`~uavloc.sensing.best_ground_distance_m` (about ``h / sqrt(2)``; it follows from ``h``,
+   ``alpha`` and ``M``), so the candidates lie on rings of that radius (times ``ring_factors``)
+   around the region's centre, at ``bearings`` bearings, where they are reachable; plus the full
+   steps at those bearings and hovering. The bearing that thins the region most is the one across
+   its longest extent, which the prediction finds by itself.
+4. **Transit.** While no point of the rings can be reached in one step (the UAV is farther than the
+   region's radius plus the ring plus a step), every candidate would measure from afar: the planner
+   then flies a full step toward the region's centre, stopping on the ring (``transit="dash"``).
+
+Empty or unbounded regions give nothing to predict: the planner then approaches the estimate's
+ring in the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uavloc.errors import ConfigError
+from uavloc.planners.base import Observation, Plan, Planner
+from uavloc.planners.stepset import project_to_step_set, toward
+from uavloc.region import Arcs, area_m2, chebyshev_circle, farthest_point, project, support_point
+from uavloc.region.exact import add_annulus
+from uavloc.region.prediction import intersect_many
+from uavloc.scenario import Scenario
+from uavloc.sensing import best_ground_distance_m, expected_annulus_m
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ExactSettings:
+    """Settings of the ``exact`` planner (what each costs is in ``docs/planners.md``).
+
+    Attributes
+    ----------
+    bearings : int
+        Candidate bearings around the region's centre, evenly spaced over 360 degrees.
+    ring_factors : tuple of float
+        Candidate ground distances from the region's centre, as multiples of the best ground
+        distance of the scenario.
+    hypotheses : int
+        Points of ``S_{n-1}`` the prediction is made for (1: the centre only; up to 5).
+    robust : {"max", "mean"}
+        A candidate's score over the hypotheses: the largest or the mean predicted radius.
+    transit : {"dash", "greedy"}
+        Far from the region, fly straight toward it (``"dash"``) or score candidates anyway.
+    area_weight : float
+        Weight of the predicted region's area-equivalent radius ``sqrt(area / pi)`` beside its
+        Chebyshev radius in the score. One measurement cannot shrink the radius of a round region
+        (it cuts only one direction), but it shrinks its area; without this term such steps tie.
+    """
+
+    bearings: int = 16
+    ring_factors: tuple[float, ...] = (1.0,)
+    hypotheses: int = 5
+    robust: Literal["max", "mean"] = "mean"
+    transit: Literal["dash", "axis", "greedy"] = "axis"
+    area_weight: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not 3 <= self.bearings <= 360:
+            raise ConfigError(f"bearings = {self.bearings} must be in [3, 360]")
+        factors = tuple(float(f) for f in self.ring_factors)
+        if not factors or not all(0.0 < f <= 20.0 for f in factors):
+            raise ConfigError(f"ring_factors = {list(self.ring_factors)} must be numbers in (0, 20]")
+        object.__setattr__(self, "ring_factors", factors)
+        if not 1 <= self.hypotheses <= 5:
+            raise ConfigError(f"hypotheses = {self.hypotheses} must be in [1, 5]")
+        if self.robust not in ("max", "mean"):
+            raise ConfigError(f"robust = {self.robust!r} must be 'max' or 'mean'")
+        if self.transit not in ("dash", "axis", "greedy"):
+            raise ConfigError(f"transit = {self.transit!r} must be 'dash', 'axis' or 'greedy'")
+        if not 0.0 <= self.area_weight <= 10.0:
+            raise ConfigError(f"area_weight = {self.area_weight} must be in [0, 10]")
+
+
+class ExactPlanner(Planner):
+    """Greedy on the predicted exact Chebyshev radius, robust over points of ``S_{n-1}``."""
+
+    name: ClassVar[str] = "exact"
+    settings_class: ClassVar[type] = ExactSettings
+
+    _ring_m: float = 0.0  # the best ground distance of the mission's scenario
+
+    def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
+        """Start a mission: derive the best ground distance from the scenario."""
+        super().reset(scenario, rng)
+        self._ring_m = best_ground_distance_m(scenario)
+
+    def plan(self, obs: Observation) -> Plan:
+        """Choose ``u_n`` (see the module docstring)."""
+        sc, st, summary = obs.scenario, self.settings, obs.summary
+        previous = obs.previous_m
+        exact = summary.exact
+        if exact is None or not math.isfinite(exact.radius_m):
+            return self._approach(summary.estimate_m, previous, sc, "approach (no region to predict)")
+        center = np.asarray(exact.center_m, dtype=float)
+        hypotheses = _hypotheses(summary.arcs, center, st.hypotheses)
+        reach = exact.radius_m + max(st.ring_factors) * self._ring_m + sc.step_m
+        if st.transit == "dash" and float(np.hypot(*(previous - center))) > reach:
+            return self._approach(center, previous, sc, "transit")
+        if st.transit == "axis" and len(hypotheses) >= 3:
+            # Arrive where the bearing runs along the region's longest extent: the first measurement
+            # on the ring then cuts it across (annuli gathered on the way cut only the other way).
+            axis = hypotheses[2] - hypotheses[1]
+            norm = float(np.hypot(*axis))
+            if norm > 0.0:
+                ring = self.settings.ring_factors[0] * self._ring_m
+                ends = [center + sign * ring * axis / norm for sign in (1.0, -1.0)]
+                goal = min(ends, key=lambda g: float(np.hypot(*(g - previous))))
+                if float(np.hypot(*(goal - previous))) > sc.step_m + exact.radius_m:
+                    return Plan(toward(goal, previous, sc), "transit")
+        candidates = self._candidates(center, previous, sc)
+        scores = self._scores(summary.arcs, np.array(candidates), hypotheses, sc)
+        best = int(np.argmin(scores))
+        hover = float(scores[0])
+        return Plan(
+            candidates[best], "greedy", len(candidates) * len(hypotheses), (hover, float(scores[best]))
+        )
+
+    def _approach(self, center: FloatArray, previous: FloatArray, sc: Scenario, status: str) -> Plan:
+        """A full step toward ``center``, stopping on the ring around it."""
+        offset = previous - center
+        dist = float(np.hypot(*offset))
+        ring = self.settings.ring_factors[0] * self._ring_m
+        if dist <= ring:
+            return Plan(previous.copy(), status)
+        goal = center + offset * (ring / dist)
+        return Plan(toward(goal, previous, sc), status)
+
+    def _candidates(self, center: FloatArray, previous: FloatArray, sc: Scenario) -> list[FloatArray]:
+        """Hover, then the reachable points of the rings and the full steps, at every bearing."""
+        st = self.settings
+        angles = 2.0 * math.pi * np.arange(st.bearings) / st.bearings
+        unit = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+        out = [previous.copy()]
+        for factor in st.ring_factors:
+            for point in center + factor * self._ring_m * unit:
+                out.append(project_to_step_set(point, previous, sc))
+        for point in previous + sc.step_m * unit:
+            out.append(project_to_step_set(point, previous, sc))
+        unique: dict[tuple[float, float], FloatArray] = {}
+        for u in out:  # projections of unreachable points can coincide
+            unique.setdefault((round(float(u[0]), 6), round(float(u[1]), 6)), u)
+        return list(unique.values())
+
+    def _scores(
+        self, arcs: Arcs, candidates: FloatArray, hypotheses: list[FloatArray], sc: Scenario
+    ) -> FloatArray:
+        """Each candidate's predicted radius (plus the area term), over the hypotheses."""
+        st = self.settings
+        per = []
+        for p in hypotheses:
+            inner, outer = expected_annulus_m(np.hypot(*(candidates - p).T), sc)
+            if float(np.min(arcs.radii_m)) > arcs.region.tolerance_m:
+                predicted = intersect_many(arcs, candidates, inner, outer)
+                radius, area = predicted.radius_m, predicted.area_m2
+            else:  # a region reduced to a point: the general geometry handles it
+                regions = [
+                    add_annulus(arcs, u, float(i), float(o))
+                    for u, i, o in zip(candidates, inner, outer, strict=True)
+                ]
+                circles = [chebyshev_circle(r) for r in regions]
+                radius = np.array([0.0 if c is None else c.radius_m for c in circles])
+                area = np.array([area_m2(r) for r in regions])
+            per.append(radius + st.area_weight * np.sqrt(area / math.pi))
+        stacked = np.array(per)
+        return stacked.max(axis=0) if st.robust == "max" else stacked.mean(axis=0)
+
+
+def _hypotheses(arcs: Arcs, center: FloatArray, count: int) -> list[FloatArray]:
+    """Up to five points of the region: its centre's projection, its longest extent's ends, its sides."""
+    nearest = project(arcs, center)
+    points = [nearest[0] if nearest is not None else center]
+    far = farthest_point(arcs, center)
+    if far is not None and count > 1:
+        a = far[0]
+        b = farthest_point(arcs, a)[0]  # type: ignore[index]
+        points += [a, b]
+        axis = b - a
+        norm = float(np.hypot(*axis))
+        if norm > 0.0 and count > 3:
+            side = np.array([-axis[1], axis[0]]) / norm
+            for sign in (1.0, -1.0):
+                q = support_point(arcs, sign * side)
+                if q is not None:
+                    points.append(q)
+    return points[:count]

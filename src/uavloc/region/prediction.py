@@ -1,0 +1,157 @@
+"""The regions that one more annulus would leave, for many candidate annuli at once.
+
+A planner that looks ahead asks, for each candidate waypoint and each hypothesis of where the
+target is: what would ``S ∩ A`` be, for the annulus ``A`` a measurement there is expected to give?
+:func:`intersect_many` answers for a batch of annuli in one vectorized pass, with the geometry of
+:func:`~uavloc.region.exact.add_annulus`: the pieces of the region's arcs that lie in ``A``, and the
+pieces of ``A``'s circles that lie in ``S`` (split where they cross the region's arcs). It returns,
+per annulus, the predicted region's area (exact, by Green's theorem over its arcs) and the radius
+of the minimum circle enclosing points sampled on its boundary (every piece's ends and two interior
+points): a lower bound on the exact Chebyshev radius that is within ~1e-3 of it on the regions of a
+mission, and exact whenever vertices support the circle.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uavloc.region.enclosing import minimum_enclosing_circle
+from uavloc.region.exact import Arcs
+
+FloatArray = NDArray[np.float64]
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class Predicted:
+    """Radius and area of the predicted regions, one entry per candidate annulus.
+
+    Attributes
+    ----------
+    radius_m : numpy.ndarray
+        Radius of the minimum circle enclosing the boundary samples (0 for an empty region).
+    area_m2 : numpy.ndarray
+        Area of the predicted region.
+    """
+
+    radius_m: FloatArray
+    area_m2: FloatArray
+
+
+def intersect_many(arcs: Arcs, centers_m: FloatArray, inner_m: FloatArray, outer_m: FloatArray) -> Predicted:
+    """Predicted ``S ∩ A_c`` for every annulus ``A_c`` (centres (C, 2), finite radii (C,)).
+
+    ``arcs`` must bound a non-empty, bounded region of the paper's rule (``max_misses = 0``) with
+    arcs of positive radius; those are the regions a planner predicts from.
+    """
+    region = arcs.region
+    tol = region.tolerance_m
+    u = np.asarray(centers_m, dtype=float).reshape(-1, 2)
+    inner = np.asarray(inner_m, dtype=float).reshape(-1)
+    outer = np.asarray(outer_m, dtype=float).reshape(-1)
+    n_cand, n_arc = len(u), arcs.count
+    origin = arcs.centers_m.mean(axis=0)  # local coordinates: areas and circles round at the region's size
+    cen = arcs.centers_m - origin
+    uc = u - origin
+
+    # 1. The region's arcs, cut where they cross each candidate's circles, kept inside its annulus.
+    diff = cen[None, :, :] - uc[:, None, :]  # (C, A, 2)
+    dist = np.hypot(diff[..., 0], diff[..., 1])
+    phi = np.arctan2(diff[..., 1], diff[..., 0])
+    rad = arcs.radii_m[None, :]
+    cuts = []
+    for r_c, use in ((outer, np.ones(n_cand, bool)), (inner, inner > tol)):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            kappa = (r_c[:, None] ** 2 - dist**2 - rad**2) / (2.0 * rad * dist)
+        ok = (np.abs(kappa) <= 1.0) & (dist > tol) & use[:, None]
+        beta = np.arccos(np.clip(kappa, -1.0, 1.0))
+        for sign in (1.0, -1.0):
+            cuts.append(np.where(ok, phi + sign * beta, np.nan))
+    rel = np.mod(np.stack(cuts, axis=-1) - arcs.start_rad[None, :, None], TWO_PI)  # (C, A, 4)
+    rel = np.where(rel < arcs.span_rad[None, :, None], rel, np.nan)
+    span = np.broadcast_to(arcs.span_rad[None, :, None], (n_cand, n_arc, 1))
+    bounds = np.sort(np.concatenate([np.zeros((n_cand, n_arc, 1)), rel, span], axis=-1), axis=-1)
+    lo1, hi1 = bounds[..., :-1], bounds[..., 1:]  # (C, A, 5); NaN pieces sort last
+    ang1 = arcs.start_rad[None, :, None] + 0.5 * (lo1 + hi1)
+    px = cen[None, :, 0, None] + arcs.radii_m[None, :, None] * np.cos(ang1)
+    py = cen[None, :, 1, None] + arcs.radii_m[None, :, None] * np.sin(ang1)
+    d_mid = np.hypot(px - uc[:, None, None, 0], py - uc[:, None, None, 1])
+    lower = np.where(inner > tol, inner - tol, -np.inf)[:, None, None]
+    keep1 = (hi1 > lo1) & (d_mid <= outer[:, None, None] + tol) & (d_mid >= lower)  # NaN compares False
+
+    # 2. Each candidate's circles, cut where they cross the region's arcs, kept inside the region.
+    pieces2 = []
+    for r_c, use, is_outer in ((outer, np.ones(n_cand, bool), True), (inner, inner > tol, False)):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            kappa = (rad**2 - dist**2 - r_c[:, None] ** 2) / (2.0 * r_c[:, None] * dist)
+        ok = (np.abs(kappa) <= 1.0) & (dist > tol) & use[:, None]
+        beta = np.arccos(np.clip(kappa, -1.0, 1.0))
+        base = phi + math.pi  # the direction from the candidate towards the arc's centre
+        ang = np.stack([base + beta, base - beta], axis=-1)  # (C, A, 2) on the candidate's circle
+        qx = uc[:, None, None, 0] + r_c[:, None, None] * np.cos(ang)
+        qy = uc[:, None, None, 1] + r_c[:, None, None] * np.sin(ang)
+        seen = np.arctan2(qy - cen[None, :, None, 1], qx - cen[None, :, None, 0])
+        on = np.mod(seen - arcs.start_rad[None, :, None], TWO_PI) <= arcs.span_rad[None, :, None] + 1e-12
+        cut = np.sort(np.where(ok[..., None] & on, np.mod(ang, TWO_PI), np.nan).reshape(n_cand, -1), axis=1)
+        n_cut = np.sum(np.isfinite(cut), axis=1)
+        width = max(int(n_cut.max()), 1)
+        cut = cut[:, :width]
+        idx = np.arange(width)[None, :]
+        nxt = np.where(idx + 1 < n_cut[:, None], np.roll(cut, -1, axis=1), cut[:, :1] + TWO_PI)
+        lo2 = np.where(n_cut[:, None] > 0, cut, np.where(idx == 0, 0.0, np.nan))
+        hi2 = np.where(n_cut[:, None] > 0, nxt, np.where(idx == 0, TWO_PI, np.nan))
+        valid = (idx < np.maximum(n_cut, 1)[:, None]) & use[:, None] & (hi2 > lo2)
+        mid = 0.5 * (lo2 + hi2)
+        mx = uc[:, None, 0] + r_c[:, None] * np.cos(mid)
+        my = uc[:, None, 1] + r_c[:, None] * np.sin(mid)
+        inside = region.contains(np.stack([mx, my], axis=-1) + origin)
+        pieces2.append((r_c, lo2, hi2, valid & inside, is_outer))
+
+    # 3. Area by Green's theorem, and the boundary samples of every kept piece.
+    radius = np.zeros(n_cand)
+    area = np.zeros(n_cand)
+    frac = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0])
+    t0 = arcs.start_rad[None, :, None] + lo1
+    t1 = arcs.start_rad[None, :, None] + hi1
+    part1 = _arc_area(cen[None, :, None, :], arcs.radii_m[None, :, None], t0, t1)
+    area += np.sum(np.where(keep1, np.where(arcs.outer[None, :, None], part1, -part1), 0.0), axis=(1, 2))
+    for r_c, lo2, hi2, keep2, is_outer in pieces2:
+        part2 = _arc_area(uc[:, None, :], r_c[:, None], lo2, hi2)
+        area += np.sum(np.where(keep2, part2 if is_outer else -part2, 0.0), axis=1)
+    for c in range(n_cand):
+        pts = []
+        a_idx, p_idx = np.nonzero(keep1[c])
+        if a_idx.size:
+            th = t0[c, a_idx, p_idx][:, None] + (t1[c, a_idx, p_idx] - t0[c, a_idx, p_idx])[:, None] * frac
+            r = arcs.radii_m[a_idx][:, None]
+            pts.append(
+                np.stack([cen[a_idx, 0, None] + r * np.cos(th), cen[a_idx, 1, None] + r * np.sin(th)], -1)
+            )
+        for r_c, lo2, hi2, keep2, _ in pieces2:
+            sel = np.flatnonzero(keep2[c])
+            if sel.size:
+                th = lo2[c, sel][:, None] + (hi2[c, sel] - lo2[c, sel])[:, None] * frac
+                pts.append(np.stack([uc[c, 0] + r_c[c] * np.cos(th), uc[c, 1] + r_c[c] * np.sin(th)], -1))
+        if not pts:
+            continue  # the predicted region is empty
+        cloud = np.concatenate([p.reshape(-1, 2) for p in pts])
+        mid = 0.5 * (cloud.min(axis=0) + cloud.max(axis=0))
+        local = cloud - mid
+        order = np.argsort(-np.einsum("ij,ij->i", local, local))  # far points first: a short Welzl
+        radius[c] = minimum_enclosing_circle(
+            [(float(x), float(y)) for x, y in local[order]], region.length_scale_m
+        )[2]
+    return Predicted(radius, np.maximum(area, 0.0))
+
+
+def _arc_area(center: FloatArray, r: FloatArray, t0: FloatArray, t1: FloatArray) -> FloatArray:
+    """Green's integral ``1/2 (x dy - y dx)`` along counter-clockwise arcs from ``t0`` to ``t1``."""
+    cx, cy = center[..., 0], center[..., 1]
+    with np.errstate(invalid="ignore"):
+        return 0.5 * (
+            r * r * (t1 - t0) + r * cx * (np.sin(t1) - np.sin(t0)) - r * cy * (np.cos(t1) - np.cos(t0))
+        )
