@@ -259,3 +259,66 @@ def test_the_generic_constructor_checks_the_settings_type():
     with pytest.raises(ConfigError, match="takes SCASettings, got ACOSettings"):
         Algorithm2(ACOSettings())
     assert Algorithm2().settings == SCASettings()
+
+
+# ------------------------------------------------------------------ exact and oracle-ring
+def _elongated_obs(sc, previous):
+    """A region stretched along y: thin annuli measured from far along -x, one wide one from +y."""
+    target = np.array([500.0, 500.0])
+    waypoints, inner, outer = [], [], []
+    for dy in (-30.0, 0.0, 30.0):
+        u = target + np.array([-400.0, dy])
+        d = float(np.hypot(*(u - target)))
+        waypoints.append(u)
+        inner.append(d - 0.6)
+        outer.append(d + 0.6)
+    waypoints.append(target + np.array([0.0, 300.0]))
+    inner.append(300.0 - 20.0)
+    outer.append(300.0 + 20.0)
+    from uavloc.estimation import RangeStats
+    from uavloc.region import ConfidenceRegion, summarize
+
+    region = ConfidenceRegion.from_annuli(waypoints, inner, outer)
+    summary = summarize(region, np.random.default_rng(0), target, estimator="exact")
+    w = np.vstack([waypoints, previous])
+    ranges = RangeStats(w, np.zeros(len(w)), np.ones(len(w)), np.full(len(w), sc.samples_per_waypoint))
+    return Observation(1, w, summary, (summary,), sc, ranges), summary
+
+
+def test_exact_measures_across_the_longest_extent():
+    sc = Scenario.paper()
+    from uavloc.sensing import best_ground_distance_m
+
+    ring = best_ground_distance_m(sc)
+    obs, summary = _elongated_obs(sc, np.array([500.0 - ring, 500.0]))  # on the ring, bearing along x
+    center = np.asarray(summary.exact.center_m)
+    assert summary.exact.radius_m > 5.0  # long along y, about 1 m across
+    planner = make_planner("exact")
+    planner.reset(sc, np.random.default_rng(0))
+    plan = planner.plan(obs)
+    offset = plan.waypoint_m - center
+    bearing = math.degrees(math.atan2(offset[1], offset[0]))
+    # across the long (y) extent means looking along y: bearing near +-90 degrees
+    assert abs(abs(bearing) - 90.0) <= 25.0, bearing
+    assert plan.status == "greedy" and plan.objective[1] < plan.objective[0]  # better than hovering
+
+
+@pytest.mark.parametrize("altitude", [50.0, 100.0, 150.0])
+def test_exact_and_oracle_fly_to_the_scenarios_best_ring(altitude):
+    from uavloc.sensing import best_ground_distance_m
+
+    sc = Scenario.paper().replace(altitude_m=altitude, target_m=(500.0, 400.0), num_waypoints=12)
+    ring = best_ground_distance_m(sc)
+    res = fly(sc, make_planner("oracle-ring"), 4, MissionSettings(estimator="exact", score_ml=False))
+    target = np.asarray(sc.target_m)
+    dist = [float(np.hypot(r.x - target[0], r.y - target[1])) for r in res.records if r.status == "ring"]
+    assert dist and np.allclose(dist, ring, rtol=1e-6)
+    bearings = [math.atan2(r.y - target[1], r.x - target[0]) for r in res.records if r.status == "ring"]
+    from uavloc.planners.oracle import GOLDEN_HALF_TURN_RAD
+
+    steps = np.mod(np.diff(bearings), 2 * math.pi)
+    assert np.allclose(steps, GOLDEN_HALF_TURN_RAD, atol=1e-9)
+    res = fly(sc, make_planner("exact"), 4, MissionSettings(estimator="exact", score_ml=False))
+    last = res.records[-1]
+    # once there, the exact planner measures from near the ring of the scenario (not a constant)
+    assert abs(float(np.hypot(last.x - target[0], last.y - target[1])) - ring) <= 0.35 * ring

@@ -20,13 +20,15 @@ from uavloc.errors import ConfigError
 from uavloc.planners.aco import Algorithm1, Baseline1
 from uavloc.planners.base import Planner
 from uavloc.planners.exact import ExactPlanner
+from uavloc.planners.oracle import OracleRingPlanner
 from uavloc.planners.peers import CRBPlanner, LawnmowerPlanner, OrbitPlanner
 from uavloc.planners.sca import Algorithm2, Baseline2
 from uavloc.settings import SolverPath, check_fields
 
 ENTRY_POINT_GROUP = "uavloc.planners"
 
-#: The planners shipped with uavloc, by name: the paper's four schemes, the peers, then ``exact``.
+#: The planners shipped with uavloc, by name: the paper's four schemes, the peers, ``exact``, and
+#: the ``oracle-ring`` reference (which, like Baseline 1, reads the target).
 BUILTIN_PLANNERS: dict[str, type[Planner]] = {
     cls.name: cls
     for cls in (
@@ -38,6 +40,7 @@ BUILTIN_PLANNERS: dict[str, type[Planner]] = {
         OrbitPlanner,
         LawnmowerPlanner,
         ExactPlanner,
+        OracleRingPlanner,
     )
 }
 
