@@ -1,14 +1,16 @@
-"""The mission loop: choose u_n, fly, measure, update S_n, record (Sec. II, IV, V).
+"""The simulated mission: the simulator measures, an :class:`~uavloc.online.OnlinePlanner` plans.
 
 ``N_init`` predefined waypoints (the last is the take-off point ``u_0``) give ``S_0``. Then for
-``n = 1..N`` the planner chooses ``u_n`` from what is known up to ``n - 1``. The range samples at
-``u_n`` are drawn only after that choice. After each waypoint the region ``S_n`` is updated and one
-:class:`WaypointRecord` is kept.
+``n = 1..N`` the session's planner chooses ``u_n`` from what is known up to ``n - 1``; the range
+samples at ``u_n`` are drawn only after that choice and handed to the session like any field
+measurement. After each waypoint one :class:`WaypointRecord` is kept. So a simulated mission runs
+the field path's loop, and only the sensor is simulated.
 
 Randomness: one seed gives a ``SeedSequence`` with three independent streams, for the
-measurements, the estimator and the planner. The measurement stream hands out exactly ``M``
-standard normals per waypoint, in order. Schemes flown on the same seed therefore see the same
-standardized noise at every index ("common random numbers"), scaled by their own ``sigma(d_n)``.
+measurements, the estimator and the planner (the session spawns them; the simulator draws from
+the first). The measurement stream hands out exactly ``M`` standard normals per waypoint, in
+order. Schemes flown on the same seed therefore see the same standardized noise at every index
+("common random numbers"), scaled by their own ``sigma(d_n)``.
 """
 
 from __future__ import annotations
@@ -21,54 +23,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from uavloc.errors import ConfigError
-from uavloc.estimation import RangeStats, ml_estimate
-from uavloc.planners.base import Observation, Planner
-from uavloc.region import ConfidenceRegion, RegionSummary, summarize
-from uavloc.region.analysis import ESTIMATORS, Estimator
+from uavloc.online import MissionSettings, OnlinePlanner
+from uavloc.planners.base import Planner
+from uavloc.region import RegionSummary
 from uavloc.scenario import Scenario
-from uavloc.sensing import RangeInterval, confidence_interval, noise_std_m, slant_range_m
-from uavloc.settings import SolverPath, check_solver_path
+from uavloc.sensing import RangeInterval, noise_std_m, slant_range_m
 
 FloatArray = NDArray[np.float64]
 
-
-@dataclass(frozen=True)
-class MissionSettings:
-    """How the mission analyses each region.
-
-    Attributes
-    ----------
-    estimator : {"sampling", "exact"}
-        How the position estimate ``p_proj`` (the relaxed centre projected onto ``S_n``) is found:
-        the paper's SDP relaxation + Gaussian sampling, or the exact projection.
-    projection_samples : int
-        Gaussian samples for the ``"sampling"`` estimator.
-    relaxed_method : {"fast", "sdp"}
-        Solver of the relaxed circle (16) recorded and given to planners.
-    score_ml : bool
-        Also compute the maximum-likelihood estimate at every waypoint, to score every planner by
-        the same estimators (``err_ml``).
-    solver_path : {"fast", "reference"}
-        Dedicated solvers for every per-waypoint computation, or the cvxpy formulation of each
-        (the relaxed circle then comes from the SDP whatever ``relaxed_method`` says). The planners
-        of a run get the same path.
-    """
-
-    estimator: Estimator = "sampling"
-    projection_samples: int = 200
-    relaxed_method: str = "fast"
-    score_ml: bool = True
-    solver_path: SolverPath = "fast"
-
-    def __post_init__(self) -> None:
-        check_solver_path(self.solver_path)
-        if self.estimator not in ESTIMATORS:
-            raise ConfigError(f"estimator = {self.estimator!r} must be 'sampling' or 'exact'")
-        if self.projection_samples < 1:
-            raise ConfigError(f"projection_samples = {self.projection_samples} must be >= 1")
-        if self.relaxed_method not in ("fast", "sdp"):
-            raise ConfigError(f"relaxed_method = {self.relaxed_method!r} must be 'fast' or 'sdp'")
+__all__ = ["MissionResult", "MissionSettings", "WaypointRecord", "fly"]
 
 
 @dataclass(frozen=True)
@@ -142,11 +105,11 @@ class _Sensor:
     def __init__(self, scenario: Scenario, target_m: ArrayLike, rng: np.random.Generator) -> None:
         self.scenario, self.target, self.rng = scenario, np.asarray(target_m, dtype=float), rng
 
-    def measure(self, waypoint_m: FloatArray) -> RangeInterval:
+    def samples(self, waypoint_m: FloatArray) -> FloatArray:
+        """The ``M`` slant-range samples (3) at ``waypoint_m``, metres."""
         sc = self.scenario
         d = float(slant_range_m(waypoint_m, self.target, sc.altitude_m))
-        samples = d + float(noise_std_m(d, sc.eta_per_m)) * self.rng.standard_normal(sc.samples_per_waypoint)
-        return confidence_interval(samples, sc.altitude_m, sc.interval_level)
+        return d + float(noise_std_m(d, sc.eta_per_m)) * self.rng.standard_normal(sc.samples_per_waypoint)
 
 
 def _record(
@@ -221,7 +184,8 @@ def fly(
     seed : int or numpy.random.SeedSequence
         Root of the mission's three random streams; the same seed reproduces the mission exactly.
     settings : MissionSettings, optional
-        Estimator and solver choices (defaults: the paper's sampling estimator, fast relaxed path).
+        Estimator and solver choices (defaults: the paper's sampling estimator, fast relaxed path,
+        no empty-region repair, so that ``S_n`` is the paper's).
     scheme : str, optional
         Name written in the records (defaults to ``planner.name``).
     measurement_target_m : array_like, optional
@@ -233,52 +197,20 @@ def fly(
     t_start = time.perf_counter()
     settings = settings or MissionSettings()
     scheme = scheme or planner.name
-    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    meas_ss, est_ss, plan_ss = root.spawn(3)
+    session = OnlinePlanner(scenario, planner, settings=settings, seed=seed)
     target = np.asarray(
         scenario.target_m if measurement_target_m is None else measurement_target_m, dtype=float
     )
-    sensor = _Sensor(scenario, target, np.random.default_rng(meas_ss))
-    est_rng = np.random.default_rng(est_ss)
-    planner.reset(scenario, np.random.default_rng(plan_ss))
-
+    sensor = _Sensor(scenario, target, np.random.default_rng(session.measurement_seed))
     records: list[WaypointRecord] = []
-    summaries: list[RegionSummary] = []
-    region = ConfidenceRegion.empty_plane()
-    waypoints: list[FloatArray] = []
-    means: list[float] = []
-    stds: list[float] = []
-    estimate = np.asarray(scenario.takeoff_m, dtype=float)
-
-    def ranges() -> RangeStats:
-        k = len(means)
-        return RangeStats(
-            np.array(waypoints).reshape(k, 2),
-            np.array(means),
-            np.array(stds),
-            np.full(k, scenario.samples_per_waypoint),
-        )
 
     def visit(u: FloatArray, n: int, plan: tuple[str, int, float, tuple[float, ...]]) -> None:
-        nonlocal region, estimate
-        ci = sensor.measure(u)
-        region = region.with_annulus(u, float(ci.inner_m), float(ci.outer_m))
-        waypoints.append(u)
-        means.append(float(ci.mean_m))
-        stds.append(float(ci.std_m))
-        summary = summarize(
-            region,
-            est_rng,
-            estimate,
-            estimator=settings.estimator,
-            projection_samples=settings.projection_samples,
-            relaxed_method=settings.relaxed_method,
-            solver_path=settings.solver_path,
-        )
-        estimate = summary.estimate_m
-        summaries.append(summary)
-        ml = ml_estimate(ranges(), scenario, solver_path=settings.solver_path) if settings.score_ml else None
-        rec = _record(scheme, n, u, ci, summary, target, ml, plan)
+        result = session.add_measurement(u, sensor.samples(u))
+        if not result.accepted:  # the model's samples always pass the screening (docs/field.md)
+            raise RuntimeError(f"waypoint {n}: simulated measurement rejected: {'; '.join(result.warnings)}")
+        assert result.interval is not None and result.summary is not None
+        ml = session.ml_estimate() if settings.score_ml else None
+        rec = _record(scheme, n, u, result.interval, result.summary, target, ml, plan)
         records.append(rec)
         if on_waypoint is not None:
             on_waypoint(rec)
@@ -287,14 +219,13 @@ def fly(
     for i, u in enumerate(scenario.initial_waypoints_m):
         visit(np.asarray(u, dtype=float), i - (n_init - 1), ("initial", 0, 0.0, ()))
     for n in range(1, scenario.num_waypoints + 1):
-        obs = Observation(n, np.array(waypoints), summaries[-1], tuple(summaries), scenario, ranges())
-        plan = planner.choose(obs)
-        visit(plan.waypoint_m, n, (plan.status, plan.iterations, plan.solve_s, tuple(plan.objective)))
+        plan = session.next_waypoint()
+        visit(plan.waypoint_m, n, (plan.status, plan.iterations, plan.solve_s, plan.objective))
     return MissionResult(
         scheme,
         None if isinstance(seed, np.random.SeedSequence) else int(seed),
         scenario,
         records,
-        summaries,
+        session.summaries,
         time.perf_counter() - t_start,
     )

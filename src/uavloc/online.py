@@ -1,0 +1,799 @@
+"""One online planning session: measurements in, the next waypoint out (Sec. IV).
+
+:class:`OnlinePlanner` holds everything a session knows: the accepted measurements (waypoint,
+samples, ``seq``), the region ``S_n`` and the :class:`~uavloc.region.RegionSummary` of every
+region so far, the range statistics, the planner and its random streams. The simulated missions
+(:func:`uavloc.mission.fly`) and the field path (``uavloc plan``) both drive it, so there is one
+loop. Every rule that screens field data lives here, each documented in ``docs/field.md``:
+
+* samples that are NaN, infinite, negative or physically impossible (outside
+  ``[h - 6 sigma(h), D_max + 6 sigma(D_max)]``, ``D_max`` the slant range from the waypoint to the
+  farthest corner of the area) are dropped with a warning; with fewer than
+  :data:`MIN_SAMPLES` left the measurement is rejected;
+* a repeated ``seq`` is ignored; an out-of-order ``seq`` is accepted (the region does not depend
+  on order), and the UAV is taken to be at the measurement with the highest ``seq``;
+* a measurement taken more than ``position_tolerance_m`` from the proposed waypoint is used at the
+  position it was taken at, with a warning;
+* an empty region is repaired, when ``MissionSettings.repair_empty`` is on, by tolerating the
+  fewest misses ``q >= 1`` that leave it non-empty (``q`` never decreases);
+* a planner failure of any kind gives a hover at the current position and a warning.
+
+Randomness: one seed gives a ``SeedSequence`` with three children, for the measurements (used only
+by a simulator, :attr:`OnlinePlanner.measurement_seed`), the estimator and the planner, as the
+simulated missions always had. Replaying a session's log (:meth:`OnlinePlanner.replay`) therefore
+rebuilds its state exactly, planner streams included: that is how ``save``/``load`` and the
+journal of ``uavloc plan`` work.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import tempfile
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from uavloc.errors import ConfigError, InputError
+from uavloc.estimation import RangeStats, ml_estimate
+from uavloc.planners.base import Observation, Plan, Planner
+from uavloc.planners.registry import make_planner
+from uavloc.region import ConfidenceRegion, RegionSummary, summarize
+from uavloc.region.analysis import ESTIMATORS, Estimator
+from uavloc.region.exact import Arcs, Circle, add_annulus, boundary_arcs, farthest_point
+from uavloc.region.relaxed import RelaxedCircle
+from uavloc.scenario import Scenario
+from uavloc.sensing import RangeInterval, confidence_interval, noise_std_m
+from uavloc.settings import SolverPath, check_solver_path
+
+FloatArray = NDArray[np.float64]
+
+#: Fewest samples a measurement must keep after screening: the sample variance (6) needs two.
+MIN_SAMPLES = 2
+#: Most samples one measurement may carry (bounds the memory a single request can take).
+MAX_SAMPLES = 10_000
+#: Most measurements one session accepts (the exact geometry of a repaired region is O(K^2)).
+MAX_MEASUREMENTS = 1_000
+#: Samples farther than this many standard deviations from every range the geometry allows are
+#: impossible: a genuine sample lands there with probability below 1e-9.
+PLAUSIBLE_SIGMAS = 6.0
+#: Format name and version of a session log (``save`` files and journals).
+LOG_FORMAT, LOG_VERSION = "uavloc-session", 1
+
+
+@dataclass(frozen=True)
+class MissionSettings:
+    """How a session analyses each region (the ``[mission]`` table of a run configuration).
+
+    Attributes
+    ----------
+    estimator : {"sampling", "exact"}
+        How the position estimate ``p_proj`` (the relaxed centre projected onto ``S_n``) is found:
+        the paper's SDP relaxation + Gaussian sampling, or the exact projection.
+    projection_samples : int
+        Gaussian samples for the ``"sampling"`` estimator.
+    relaxed_method : {"fast", "sdp"}
+        Solver of the relaxed circle (16) recorded and given to planners.
+    score_ml : bool
+        Also compute the maximum-likelihood estimate at every waypoint, to score every planner by
+        the same estimators (``err_ml``).
+    solver_path : {"fast", "reference"}
+        Dedicated solvers for every per-waypoint computation, or the cvxpy formulation of each
+        (the relaxed circle then comes from the SDP whatever ``relaxed_method`` says). The planners
+        of a run get the same path.
+    repair_empty : bool
+        When ``S_n`` becomes empty (an interval missed its range), report the region of points
+        that miss the fewest annuli instead (``docs/field.md``). Off by default, so that studies
+        record the paper's ``S_n``; on by default in the field (:data:`FIELD_SETTINGS`).
+    incremental_arcs : bool
+        Update the boundary arcs of ``S_n`` from those of ``S_{n-1}`` in O(K)
+        (:func:`~uavloc.region.exact.add_annulus`) instead of sweeping all ``K`` annuli in O(K^2).
+        Both agree to rounding, not to the bit, so studies keep the sweep (their recorded results
+        stay reproducible) and field sessions, which may run to :data:`MAX_MEASUREMENTS`
+        annuli, update incrementally (:data:`FIELD_SETTINGS`).
+    """
+
+    estimator: Estimator = "sampling"
+    projection_samples: int = 200
+    relaxed_method: str = "fast"
+    score_ml: bool = True
+    solver_path: SolverPath = "fast"
+    repair_empty: bool = False
+    incremental_arcs: bool = False
+
+    def __post_init__(self) -> None:
+        check_solver_path(self.solver_path)
+        if self.estimator not in ESTIMATORS:
+            raise ConfigError(f"estimator = {self.estimator!r} must be 'sampling' or 'exact'")
+        if self.projection_samples < 1:
+            raise ConfigError(f"projection_samples = {self.projection_samples} must be >= 1")
+        if self.relaxed_method not in ("fast", "sdp"):
+            raise ConfigError(f"relaxed_method = {self.relaxed_method!r} must be 'fast' or 'sdp'")
+        for name in ("score_ml", "repair_empty", "incremental_arcs"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name} = {getattr(self, name)!r} must be true or false")
+
+
+#: The settings of a field session unless told otherwise: the empty-region repair and the
+#: incremental arc update are on.
+FIELD_SETTINGS = MissionSettings(repair_empty=True, incremental_arcs=True)
+
+
+@dataclass(frozen=True)
+class GeoOrigin:
+    """The WGS84 position of the local frame's origin ``(0, 0)``: home, on the ground.
+
+    Local ``x`` is metres east and ``y`` metres north of it; the UAV flies ``h`` above it.
+    """
+
+    lat_deg: float
+    lon_deg: float
+    alt_m: float
+
+    def __post_init__(self) -> None:
+        for name, value, bound in (("lat", self.lat_deg, 90.0), ("lon", self.lon_deg, 180.0)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise InputError(f"origin {name} must be a finite number of degrees, got {value!r}")
+            if abs(value) > bound:
+                raise InputError(f"origin {name} = {value!r} is outside [-{bound:g}, {bound:g}] degrees")
+        if isinstance(self.alt_m, bool) or not isinstance(self.alt_m, (int, float)):
+            raise InputError(f"origin alt must be a number of metres, got {self.alt_m!r}")
+        if not math.isfinite(self.alt_m):
+            raise InputError(f"origin alt must be finite, got {self.alt_m!r}")
+        for name in ("lat_deg", "lon_deg", "alt_m"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+
+    def to_dict(self) -> dict[str, float]:
+        """``{"lat", "lon", "alt"}``."""
+        return {"lat": self.lat_deg, "lon": self.lon_deg, "alt": self.alt_m}
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """One accepted measurement.
+
+    Attributes
+    ----------
+    waypoint_m : numpy.ndarray, shape (2,)
+        Where it was taken, metres.
+    samples_m : numpy.ndarray
+        The slant-range samples kept after screening, metres.
+    seq : int or None
+        The client's sequence number.
+    interval : RangeInterval
+        Its confidence interval and ground annulus.
+    order : tuple of int
+        Flight-order key: ``(seq, arrival)``; a measurement without ``seq`` takes the highest
+        ``seq`` accepted before it (-1 if none), so it counts as taken right after that one.
+    """
+
+    waypoint_m: FloatArray
+    samples_m: FloatArray
+    seq: int | None
+    interval: RangeInterval
+    order: tuple[int, int]
+
+
+@dataclass(frozen=True)
+class MeasurementResult:
+    """What :meth:`OnlinePlanner.add_measurement` did with a measurement.
+
+    Attributes
+    ----------
+    accepted : bool
+        False if it was ignored (repeated ``seq``) or rejected (too few usable samples).
+    waypoint_m : numpy.ndarray, shape (2,)
+        The position used, metres.
+    seq : int or None
+        Its sequence number.
+    samples_used, samples_dropped : int
+        Samples kept and dropped by the screening.
+    warnings : tuple of str
+        Everything that was dropped, ignored or repaired, one sentence each.
+    interval : RangeInterval or None
+        The interval and annulus (None unless accepted).
+    summary : RegionSummary or None
+        The region after it (None unless accepted).
+    """
+
+    accepted: bool
+    waypoint_m: FloatArray
+    seq: int | None
+    samples_used: int
+    samples_dropped: int
+    warnings: tuple[str, ...]
+    interval: RangeInterval | None = None
+    summary: RegionSummary | None = None
+
+
+@dataclass(frozen=True)
+class Proposal:
+    """The next waypoint and how the planner reached it.
+
+    Attributes
+    ----------
+    waypoint_m : numpy.ndarray, shape (2,)
+        The waypoint ``u_n``, metres.
+    n : int
+        Its index: 1 for the first planned waypoint (the measurements before the first proposal
+        are the initial ones, which give ``S_0``).
+    status, iterations, objective, solve_s
+        The planner's :class:`~uavloc.planners.base.Plan` fields.
+    warnings : tuple of str
+        A fallback, or a waypoint beyond the scenario's ``N``.
+    repeated : bool
+        True if this is the same answer as before (no measurement since), without planning again.
+    """
+
+    waypoint_m: FloatArray
+    n: int
+    status: str
+    iterations: int
+    objective: tuple[float, ...]
+    solve_s: float
+    warnings: tuple[str, ...] = ()
+    repeated: bool = False
+
+
+@dataclass(frozen=True)
+class SessionEstimate:
+    """What a session knows about the target's position.
+
+    Every ``*_radius_m`` is the largest distance from that centre to a point of the reported
+    region: with probability at least ``coverage`` the target is no farther from it (``inf`` if the
+    region is unbounded, ``nan`` if it is empty).
+
+    Attributes
+    ----------
+    estimate_m, estimate_radius_m, estimate_status
+        ``p_proj`` (the relaxed centre projected onto the region) and how it was found.
+    ml_m, ml_radius_m
+        The maximum-likelihood estimate from all samples (:func:`uavloc.estimation.ml_estimate`).
+    relaxed : RelaxedCircle
+        The relaxed Chebyshev circle (16); status ``"undefined"`` once the region tolerates misses.
+    exact : Circle or None
+        The exact Chebyshev circle (None if the region is empty).
+    coverage : float
+        ``level ** K`` for the ``K`` measurements: a lower bound on the probability that the
+        reported region holds the target (``docs/field.md``; it holds with the repair too).
+    misses_tolerated : int
+        ``q``: points missing up to ``q`` annuli belong to the reported region (0: ``S_n`` itself).
+    empty : bool
+        True if the reported region holds no point (only without the repair).
+    measurements : int
+        ``K``.
+    """
+
+    estimate_m: FloatArray
+    estimate_radius_m: float
+    estimate_status: str
+    ml_m: FloatArray
+    ml_radius_m: float
+    relaxed: RelaxedCircle
+    exact: Circle | None
+    coverage: float
+    misses_tolerated: int
+    empty: bool
+    measurements: int
+
+
+class OnlinePlanner:
+    """The whole state of one planning session.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The mission's parameters (``h``, ``M``, ``alpha``, the area, the step bound ...). Its
+        ``target_m`` is read only by planners that know the target.
+    planner : Planner
+        Chooses the waypoints; it is reset here with the session's planner stream.
+    origin : GeoOrigin, optional
+        WGS84 position of the local origin, kept with the session for geodetic answers and exports.
+    settings : MissionSettings, optional
+        How each region is analysed; :data:`FIELD_SETTINGS` (repair on) by default.
+    seed : int or numpy.random.SeedSequence
+        Root of the session's random streams; the same seed and measurements give the same session.
+    position_tolerance_m : float
+        A measurement taken farther than this from the proposed waypoint gets a warning.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        planner: Planner,
+        origin: GeoOrigin | None = None,
+        *,
+        settings: MissionSettings | None = None,
+        seed: int | np.random.SeedSequence = 0,
+        position_tolerance_m: float = 5.0,
+    ) -> None:
+        if not (isinstance(position_tolerance_m, (int, float)) and position_tolerance_m >= 0):
+            raise ConfigError(f"position_tolerance_m = {position_tolerance_m!r} must be a number >= 0")
+        self.scenario = scenario
+        self.planner = planner
+        self.origin = origin
+        self.settings = settings if settings is not None else FIELD_SETTINGS
+        self.position_tolerance_m = float(position_tolerance_m)
+        root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        self._seed = _seed_state(root)
+        meas_ss, est_ss, plan_ss = root.spawn(3)
+        #: The measurement stream of the session's seed, for a simulator measuring for it.
+        self.measurement_seed: np.random.SeedSequence = meas_ss
+        self._est_rng = np.random.default_rng(est_ss)
+        planner.reset(scenario, np.random.default_rng(plan_ss))
+
+        self._annuli = ConfidenceRegion.empty_plane()  # every annulus, membership rule of (9)
+        self._arcs: Arcs = boundary_arcs(self._annuli)  # arcs of the reported region
+        self._misses = 0
+        self._measurements: list[Measurement] = []
+        self._summaries: list[RegionSummary] = []
+        self._estimate = np.asarray(scenario.takeoff_m, dtype=float)
+        self._latest_seq = -1
+        self._proposal: Proposal | None = None
+        self._pending_m: FloatArray | None = None  # the last proposal, until a measurement arrives
+        self._initial_count: int | None = None
+        self._ml: FloatArray | None = None
+        self._log: list[dict[str, Any]] = []
+
+    # ----------------------------------------------------------------- state
+    @property
+    def measurements(self) -> tuple[Measurement, ...]:
+        """The accepted measurements, in arrival order."""
+        return tuple(self._measurements)
+
+    @property
+    def summaries(self) -> list[RegionSummary]:
+        """The summary of the region after each accepted measurement, in arrival order."""
+        return list(self._summaries)
+
+    @property
+    def summary(self) -> RegionSummary | None:
+        """The current region's summary (None before the first measurement)."""
+        return self._summaries[-1] if self._summaries else None
+
+    @property
+    def misses_tolerated(self) -> int:
+        """``q``, the misses the reported region tolerates (0 unless the repair acted)."""
+        return self._misses
+
+    @property
+    def coverage(self) -> float:
+        """``level ** K``: a lower bound on the probability that the reported region holds the target."""
+        return float(self.scenario.interval_level ** len(self._measurements))
+
+    @property
+    def log(self) -> list[dict[str, Any]]:
+        """The session's events since the header (accepted measurements, planner calls)."""
+        return list(self._log)
+
+    @property
+    def position_m(self) -> FloatArray | None:
+        """Where the UAV is: the latest measurement in flight order (None before any)."""
+        if not self._measurements:
+            return None
+        return max(self._measurements, key=lambda m: m.order).waypoint_m.copy()
+
+    def range_stats(self) -> RangeStats:
+        """Sample mean, deviation and count of every accepted measurement (arrival order)."""
+        ms = self._measurements
+        return RangeStats(
+            np.array([m.waypoint_m for m in ms]).reshape(len(ms), 2),
+            np.array([float(m.interval.mean_m) for m in ms]),
+            np.array([float(m.interval.std_m) for m in ms]),
+            np.array([len(m.samples_m) for m in ms], dtype=int),
+        )
+
+    # ----------------------------------------------------------------- measurements
+    def add_measurement(
+        self, waypoint: ArrayLike, ranges: ArrayLike, seq: int | None = None
+    ) -> MeasurementResult:
+        """Screen one measurement and, if usable, add its annulus to the region.
+
+        Parameters
+        ----------
+        waypoint : array_like, shape (2,)
+            Ground position (metres east, north) where the samples were taken.
+        ranges : array_like, shape (M,)
+            Slant-range samples, metres; NaN marks a missing sample.
+        seq : int, optional
+            The client's sequence number (>= 0); a repeated one is ignored.
+
+        Raises
+        ------
+        InputError
+            The waypoint or samples are malformed, or a limit is exceeded.
+        """
+        u = _point(waypoint, "waypoint")
+        if seq is not None and (isinstance(seq, bool) or not isinstance(seq, (int, np.integer)) or seq < 0):
+            raise InputError(f"seq must be an integer >= 0, got {seq!r}")
+        seq = None if seq is None else int(seq)
+        samples = _samples(ranges)
+        if seq is not None and any(m.seq == seq for m in self._measurements):
+            return MeasurementResult(
+                False, u, seq, 0, 0, (f"seq {seq} was already accepted; this repeat is ignored",)
+            )
+        if len(self._measurements) >= MAX_MEASUREMENTS:
+            raise InputError(
+                f"the session already holds {MAX_MEASUREMENTS} measurements, the most it accepts; "
+                "stop it and start a new one"
+            )
+        kept, warnings = screen_samples(samples, u, self.scenario)
+        dropped = len(samples) - len(kept)
+        if len(kept) < MIN_SAMPLES:
+            warnings.append(
+                f"measurement rejected: {len(kept)} usable sample(s) left, at least {MIN_SAMPLES} needed"
+            )
+            return MeasurementResult(False, u, seq, len(kept), dropped, tuple(warnings))
+        if self._pending_m is not None:
+            off = float(np.hypot(*(u - self._pending_m)))
+            if off > self.position_tolerance_m:
+                warnings.append(
+                    f"measured at ({u[0]:.1f}, {u[1]:.1f}) m, {off:.1f} m from the proposed waypoint "
+                    f"({self._pending_m[0]:.1f}, {self._pending_m[1]:.1f}) m; the measured position is used"
+                )
+        lx, ly = self.scenario.area_m
+        if not (0.0 <= u[0] <= lx and 0.0 <= u[1] <= ly):
+            warnings.append(
+                f"measured at ({u[0]:.1f}, {u[1]:.1f}) m, outside the area [0, {lx:g}] x [0, {ly:g}] m"
+            )
+        sc, st = self.scenario, self.settings
+        ci = confidence_interval(kept, sc.altitude_m, sc.interval_level)
+        inner, outer = float(ci.inner_m), float(ci.outer_m)
+        annuli = self._annuli.with_annulus(u, inner, outer)
+        if self._misses == 0 and st.incremental_arcs:
+            arcs = add_annulus(self._arcs, u, inner, outer)  # from the arcs of S_{n-1}, O(K)
+        else:
+            arcs = boundary_arcs(annuli if self._misses == 0 else annuli.tolerating(self._misses))
+        if arcs.empty and st.repair_empty:
+            misses = self._misses
+            while arcs.empty:
+                misses += 1
+                arcs = boundary_arcs(annuli.tolerating(misses))
+            warnings.append(
+                f"the region became empty: at least {misses} interval(s) missed their range; the "
+                f"region now holds the points that miss at most {misses} of the {len(annuli)} annuli"
+            )
+            self._misses = misses
+        summary = summarize(
+            arcs,
+            self._est_rng,
+            self._estimate,
+            estimator=st.estimator,
+            projection_samples=st.projection_samples,
+            relaxed_method=st.relaxed_method,
+            solver_path=st.solver_path,
+        )
+        if seq is not None:
+            self._latest_seq = max(self._latest_seq, seq)
+        order = (seq if seq is not None else self._latest_seq, len(self._measurements))
+        self._measurements.append(Measurement(u, kept, seq, ci, order))
+        self._annuli, self._arcs = annuli, arcs
+        self._summaries.append(summary)
+        self._estimate = summary.estimate_m
+        self._proposal, self._pending_m, self._ml = None, None, None
+        self._log.append({"op": "measure", "seq": seq, "waypoint": u.tolist(), "ranges": kept.tolist()})
+        return MeasurementResult(True, u, seq, len(kept), dropped, tuple(warnings), ci, summary)
+
+    # ----------------------------------------------------------------- planning
+    def next_waypoint(self) -> Proposal:
+        """The next waypoint; asked again with no new measurement, the same one (no new planning).
+
+        The planner sees the accepted measurements; its ``previous_m`` is where the UAV is (the
+        latest measurement in flight order). A planner that fails in any way gives a hover there.
+
+        Raises
+        ------
+        InputError
+            No measurement has been accepted yet.
+        """
+        if self._proposal is not None:
+            return dataclasses.replace(self._proposal, repeated=True)
+        if not self._measurements:
+            raise InputError("no measurement yet: send the initial measurements before asking for a waypoint")
+        if self._initial_count is None:
+            self._initial_count = len(self._measurements)
+        n = len(self._measurements) - self._initial_count + 1
+        flight = sorted(self._measurements, key=lambda m: m.order)
+        waypoints = np.array([m.waypoint_m for m in flight])
+        here = waypoints[-1].copy()
+        warnings: list[str] = []
+        if n > self.scenario.num_waypoints:
+            warnings.append(
+                f"waypoint {n} is beyond the scenario's num_waypoints = {self.scenario.num_waypoints}"
+            )
+        obs = Observation(
+            n, waypoints, self._summaries[-1], tuple(self._summaries), self.scenario, self.range_stats()
+        )
+        try:
+            plan = self.planner.choose(obs)
+            if not np.all(np.isfinite(plan.waypoint_m)) or np.shape(plan.waypoint_m) != (2,):
+                plan = Plan(here, f"fallback: the planner returned {plan.waypoint_m!r}", plan.iterations)
+        except Exception as exc:  # a planner must never end a session: hover and say why
+            plan = Plan(here, f"fallback: {type(exc).__name__}: {exc}".splitlines()[0][:200])
+        if plan.status.startswith("fallback"):
+            warnings.append(f"the planner failed ({plan.status}); hovering at the current position")
+        waypoint = np.asarray(plan.waypoint_m, dtype=float).reshape(2).copy()
+        proposal = Proposal(
+            waypoint,
+            n,
+            plan.status,
+            int(plan.iterations),
+            tuple(float(v) for v in plan.objective),
+            float(plan.solve_s),
+            tuple(warnings),
+        )
+        self._proposal, self._pending_m = proposal, waypoint
+        self._log.append({"op": "next", "waypoint": waypoint.tolist()})
+        return proposal
+
+    # ----------------------------------------------------------------- estimates
+    def ml_estimate(self) -> FloatArray:
+        """The maximum-likelihood estimate from every accepted sample (cached until the next one)."""
+        if not self._measurements:
+            raise InputError("no measurement yet: the estimate needs at least one")
+        if self._ml is None:
+            self._ml = ml_estimate(self.range_stats(), self.scenario, solver_path=self.settings.solver_path)
+        return self._ml.copy()
+
+    def estimate(self) -> SessionEstimate:
+        """``p_proj``, the ML estimate, the relaxed and exact circles, and the nominal coverage."""
+        s = self.summary
+        if s is None:
+            raise InputError("no measurement yet: the estimate needs at least one")
+        ml = self.ml_estimate()
+
+        def reach(point: FloatArray) -> float:
+            far = farthest_point(s.arcs, point)
+            return math.nan if far is None else float(far[1])
+
+        return SessionEstimate(
+            s.estimate_m.copy(),
+            reach(s.estimate_m),
+            s.estimate_status,
+            ml,
+            reach(ml),
+            s.relaxed,
+            s.exact,
+            self.coverage,
+            self._misses,
+            s.empty,
+            len(self._measurements),
+        )
+
+    # ----------------------------------------------------------------- persistence
+    def header(self) -> dict[str, Any]:
+        """The first line of the session's log: everything needed to build it again."""
+        settings = self.planner.settings
+        return {
+            "op": "start",
+            "format": LOG_FORMAT,
+            "version": LOG_VERSION,
+            "scenario": self.scenario.to_dict(),
+            "planner": self.planner.name,
+            "settings": dataclasses.asdict(settings) if dataclasses.is_dataclass(settings) else {},
+            "solver_path": self.planner.solver_path,
+            "mission": dataclasses.asdict(self.settings),
+            "origin": None if self.origin is None else self.origin.to_dict(),
+            "seed": self._seed,
+            "position_tolerance_m": self.position_tolerance_m,
+        }
+
+    def save(self, path: str | Path) -> None:
+        """Write the session's log (its header, then one line per event) to ``path``, atomically."""
+        path = Path(path)
+        text = "".join(json.dumps(line, allow_nan=False) + "\n" for line in [self.header(), *self._log])
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent if str(path.parent) else ".")
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                fh.write(text)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except OSError as exc:
+            raise InputError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from None
+
+    @classmethod
+    def load(cls, path: str | Path, planner: Planner | None = None) -> OnlinePlanner:
+        """Rebuild a saved session by replaying its log (see :meth:`replay`)."""
+        from uavloc.settings import read_text
+
+        lines = read_text(path, "session file", InputError).splitlines()
+        header, events, notes = parse_log(lines, str(path))
+        session = cls.replay(header, events, planner)
+        session.restore_notes = (*notes, *session.restore_notes)
+        return session
+
+    @classmethod
+    def replay(
+        cls, header: Mapping[str, Any], events: Iterable[Mapping[str, Any]], planner: Planner | None = None
+    ) -> OnlinePlanner:
+        """Build the session of ``header`` and replay ``events`` on it: the same state, exactly.
+
+        ``planner`` replaces the registered planner of the header's name (it must have that name).
+        A replayed ``next`` whose waypoint differs from the logged one is reported in
+        :attr:`restore_notes`; it can only differ if the software changed in between.
+        """
+        session = cls.from_header(header, planner)
+        notes: list[str] = []
+        for number, event in enumerate(events, start=2):
+            op = event.get("op")
+            if op == "measure":
+                session.add_measurement(event["waypoint"], event["ranges"], event.get("seq"))
+            elif op == "next":
+                got = session.next_waypoint().waypoint_m
+                logged = np.asarray(event.get("waypoint", got), dtype=float)
+                if not np.array_equal(got, logged):
+                    notes.append(
+                        f"line {number}: the replayed waypoint ({got[0]:.3f}, {got[1]:.3f}) differs from the "
+                        f"logged ({logged[0]:.3f}, {logged[1]:.3f}); the software changed since"
+                    )
+            else:
+                raise InputError(f"line {number}: unknown event {op!r} in a session log")
+        session.restore_notes = tuple(notes)
+        return session
+
+    @classmethod
+    def from_header(cls, header: Mapping[str, Any], planner: Planner | None = None) -> OnlinePlanner:
+        """A new session from a log header (:meth:`header`), before any event."""
+        if header.get("format") != LOG_FORMAT or header.get("version") != LOG_VERSION:
+            raise InputError(
+                f"not a session log of this uavloc: format {header.get('format')!r} version "
+                f"{header.get('version')!r}, expected {LOG_FORMAT!r} version {LOG_VERSION}"
+            )
+        try:
+            scenario = Scenario.from_dict(header["scenario"])
+            mission = MissionSettings(**header["mission"])
+            name = header["planner"]
+            if planner is None:
+                planner = make_planner(name, solver_path=header["solver_path"], **header["settings"])
+            elif planner.name != name:
+                raise InputError(f"the log was written by planner {name!r}, not {planner.name!r}")
+            origin = None if header.get("origin") is None else GeoOrigin(**_origin_args(header["origin"]))
+            seed = _seed_from_state(header["seed"])
+            tolerance = header["position_tolerance_m"]
+        except (KeyError, TypeError) as exc:
+            raise InputError(f"the session log's header is incomplete or malformed ({exc})") from None
+        return cls(scenario, planner, origin, settings=mission, seed=seed, position_tolerance_m=tolerance)
+
+    #: Notes from restoring the session (a torn last line, a replay that diverged).
+    restore_notes: tuple[str, ...] = ()
+
+
+def screen_samples(
+    samples_m: FloatArray, waypoint_m: FloatArray, scenario: Scenario
+) -> tuple[FloatArray, list[str]]:
+    """Drop NaN, infinite, negative and physically impossible samples; say what was dropped.
+
+    A sample is physically impossible below ``h - 6 sigma(h)`` (the target is on the ground, no
+    nearer than ``h``) or above ``D_max + 6 sigma(D_max)``, with ``D_max`` the slant range from the
+    waypoint to the farthest corner of the area and ``sigma(d) = eta d^2``. A genuine sample lands
+    outside with probability below 1e-9.
+    """
+    lo, hi = plausible_range_m(waypoint_m, scenario)
+    nan = np.isnan(samples_m)
+    inf = np.isinf(samples_m)
+    finite = ~(nan | inf)
+    negative = finite & (samples_m < 0)
+    impossible = finite & ~negative & ((samples_m < lo) | (samples_m > hi))
+    keep = finite & ~negative & ~impossible
+    parts = [
+        f"{int(count)} {what}"
+        for count, what in (
+            (nan.sum(), "NaN or missing"),
+            (inf.sum(), "infinite"),
+            (negative.sum(), "negative"),
+            (impossible.sum(), f"outside the possible [{lo:.1f}, {hi:.1f}] m"),
+        )
+        if count
+    ]
+    warnings = [f"dropped {len(samples_m) - int(keep.sum())} of {len(samples_m)} samples: {', '.join(parts)}"]
+    return samples_m[keep].copy(), (warnings if parts else [])
+
+
+def plausible_range_m(waypoint_m: ArrayLike, scenario: Scenario) -> tuple[float, float]:
+    """The slant ranges a sample at ``waypoint_m`` can have: ``[h - 6 sigma(h), D_max + 6 sigma(D_max)]``."""
+    u = np.asarray(waypoint_m, dtype=float)
+    h, eta = scenario.altitude_m, scenario.eta_per_m
+    lx, ly = scenario.area_m
+    corners = np.array([[0.0, 0.0], [lx, 0.0], [0.0, ly], [lx, ly]])
+    d_max = float(np.sqrt(h * h + np.max(np.sum((corners - u) ** 2, axis=1))))
+    lo = h - PLAUSIBLE_SIGMAS * float(noise_std_m(h, eta))
+    hi = d_max + PLAUSIBLE_SIGMAS * float(noise_std_m(d_max, eta))
+    return lo, hi
+
+
+def parse_log(
+    lines: Sequence[str], source: str
+) -> tuple[dict[str, Any], list[dict[str, Any]], tuple[str, ...]]:
+    """Split a session log into its header and events.
+
+    A last line that is not complete JSON (a write cut short by a crash) is skipped with a note;
+    a bad line anywhere else is an :class:`InputError` naming it.
+    """
+    notes: list[str] = []
+    parsed: list[dict[str, Any]] = []
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            item = json.loads(line)
+            if not isinstance(item, dict):
+                raise ValueError("not a JSON object")
+        except (ValueError, RecursionError) as exc:
+            if number == len(lines):
+                notes.append(f"{source}: skipped the torn last line {number} ({exc})")
+                break
+            raise InputError(f"{source}: line {number} is not a JSON object ({exc})") from None
+        parsed.append(item)
+    if not parsed or parsed[0].get("op") != "start":
+        raise InputError(f"{source}: a session log starts with its 'start' line")
+    return parsed[0], parsed[1:], tuple(notes)
+
+
+def _point(value: ArrayLike, what: str) -> FloatArray:
+    try:
+        u = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be a pair of numbers [x, y] in metres, got {value!r}") from None
+    if u.shape != (2,) or not np.all(np.isfinite(u)):
+        raise InputError(f"{what} must be a pair of finite numbers [x, y] in metres, got {value!r}")
+    return u.copy()
+
+
+def _samples(ranges: ArrayLike) -> FloatArray:
+    try:
+        x = np.asarray(ranges, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("ranges must be a list of numbers (slant ranges in metres)") from None
+    if x.ndim != 1:
+        raise InputError(f"ranges must be a flat list of numbers, got {x.ndim} dimensions")
+    if x.size > MAX_SAMPLES:
+        raise InputError(f"{x.size} samples in one measurement; at most {MAX_SAMPLES} are accepted")
+    return x
+
+
+def _seed_state(root: np.random.SeedSequence) -> dict[str, Any]:
+    entropy = root.entropy
+    return {
+        "entropy": entropy if isinstance(entropy, int) else [int(e) for e in np.ravel(entropy)],
+        "spawn_key": [int(k) for k in root.spawn_key],
+        "pool_size": int(root.pool_size),
+        "n_children_spawned": int(root.n_children_spawned),
+    }
+
+
+def _seed_from_state(state: Mapping[str, Any]) -> np.random.SeedSequence:
+    return np.random.SeedSequence(
+        state["entropy"],
+        spawn_key=tuple(state["spawn_key"]),
+        pool_size=state["pool_size"],
+        n_children_spawned=state["n_children_spawned"],
+    )
+
+
+def _origin_args(data: Mapping[str, Any]) -> dict[str, Any]:
+    return {"lat_deg": data["lat"], "lon_deg": data["lon"], "alt_m": data["alt"]}
+
+
+__all__ = [
+    "FIELD_SETTINGS",
+    "MAX_MEASUREMENTS",
+    "MAX_SAMPLES",
+    "MIN_SAMPLES",
+    "GeoOrigin",
+    "Measurement",
+    "MeasurementResult",
+    "MissionSettings",
+    "OnlinePlanner",
+    "Proposal",
+    "SessionEstimate",
+    "parse_log",
+    "plausible_range_m",
+    "screen_samples",
+]
