@@ -469,9 +469,9 @@ class OnlinePlanner:
             relaxed_method=st.relaxed_method,
             solver_path=st.solver_path,
         )
+        order = order_key(seq, self._latest_seq, len(self._measurements))
         if seq is not None:
             self._latest_seq = max(self._latest_seq, seq)
-        order = (seq if seq is not None else self._latest_seq, len(self._measurements))
         self._measurements.append(Measurement(u, kept, seq, ci, order))
         self._annuli, self._arcs = annuli, arcs
         self._summaries.append(summary)
@@ -665,6 +665,25 @@ class OnlinePlanner:
     restore_notes: tuple[str, ...] = ()
 
 
+def order_key(seq: int | None, latest_seq: int, arrival: int) -> tuple[int, int]:
+    """The flight-order key of a measurement: ``(seq, arrival)``.
+
+    A measurement without ``seq`` takes ``latest_seq``, the highest ``seq`` accepted before it
+    (-1 if none): it counts as taken right after that one. Ties go by arrival.
+    """
+    return (seq if seq is not None else latest_seq, arrival)
+
+
+def flight_order(seqs: Sequence[int | None]) -> list[int]:
+    """Indices of measurements (given in arrival order by their ``seq``) in flight order."""
+    keys, latest = [], -1
+    for arrival, seq in enumerate(seqs):
+        keys.append(order_key(seq, latest, arrival))
+        if seq is not None:
+            latest = max(latest, seq)
+    return sorted(range(len(seqs)), key=keys.__getitem__)
+
+
 def screen_samples(
     samples_m: FloatArray, waypoint_m: FloatArray, scenario: Scenario
 ) -> tuple[FloatArray, list[str]]:
@@ -793,6 +812,8 @@ __all__ = [
     "OnlinePlanner",
     "Proposal",
     "SessionEstimate",
+    "flight_order",
+    "order_key",
     "parse_log",
     "plausible_range_m",
     "screen_samples",
