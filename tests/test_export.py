@@ -287,12 +287,15 @@ def test_mavsdk_imports_both_files_and_its_vehicle_server_stores_the_same_items(
         [sys.executable, "-c", _VEHICLE, str(port)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
     )
     try:
-        for line in vehicle.stdout:  # MAVSDK logs on stdout too
-            if line.startswith("VEHICLE READY"):
-                break
-        else:
-            pytest.fail("the MAVSDK vehicle did not start")
-        threading.Thread(target=vehicle.stdout.read, daemon=True).start()  # keep its pipe drained
+        ready = threading.Event()
+
+        def drain():  # MAVSDK logs on stdout too: read it all, so the pipe never fills
+            for line in vehicle.stdout:
+                if line.startswith("VEHICLE READY"):
+                    ready.set()
+
+        threading.Thread(target=drain, daemon=True).start()
+        assert ready.wait(timeout=30), "the MAVSDK vehicle did not start"
         run = subprocess.run(
             [sys.executable, "-c", _GROUND, str(port), str(plan_path), str(wpl_path)],
             capture_output=True,

@@ -416,7 +416,8 @@ def test_start_checks_its_fields(tmp_path):
     r = server.handle(
         _line_of({"op": "start", "planner": "lawnmower", "scenario_file": str(tmp_path / "sc.toml")})
     )
-    assert r["ok"] and r["scenario"]["altitude_m"] == 90.0 and r["measurements"] == 0
+    assert r["ok"] and r["measurements"] == 0 and r["num_waypoints"] == 3
+    assert r["scenario_digest"] == Scenario.paper().replace(altitude_m=90.0, num_waypoints=3).digest()
     assert server.handle(_line_of({"op": "next"}))["error"].startswith("no measurement yet")
     first = _start(rng)["initial"][0]
     assert server.handle(_line_of({"op": "measure", **first}))["accepted"]

@@ -44,6 +44,7 @@ from uavloc.errors import ConfigError, InputError
 from uavloc.estimation import RangeStats, ml_estimate
 from uavloc.planners.base import Observation, Plan, Planner
 from uavloc.planners.registry import make_planner
+from uavloc.planners.stepset import infeasibility
 from uavloc.region import ConfidenceRegion, RegionSummary, summarize
 from uavloc.region.analysis import ESTIMATORS, Estimator
 from uavloc.region.exact import Arcs, Circle, add_annulus, boundary_arcs, farthest_point
@@ -512,8 +513,10 @@ class OnlinePlanner:
         )
         try:
             plan = self.planner.choose(obs)
-            if not np.all(np.isfinite(plan.waypoint_m)) or np.shape(plan.waypoint_m) != (2,):
-                plan = Plan(here, f"fallback: the planner returned {plan.waypoint_m!r}", plan.iterations)
+            # Planner.choose checks the waypoint; a planner that overrides it is checked here.
+            why = infeasibility(plan.waypoint_m, here, self.scenario)
+            if why:
+                plan = Plan(here, f"fallback: planned waypoint {why}", plan.iterations)
         except Exception as exc:  # a planner must never end a session: hover and say why
             plan = Plan(here, f"fallback: {type(exc).__name__}: {exc}".splitlines()[0][:200])
         if plan.status.startswith("fallback"):

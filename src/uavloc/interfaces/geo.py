@@ -96,7 +96,7 @@ def position_to_local(value: Any, altitude_m: float, origin: GeoOrigin | None) -
     Without ``alt`` the UAV is taken to be at ``h`` above the origin's altitude.
     """
     if origin is None:
-        raise InputError("a 'position' needs the session's origin: give 'origin' in start, or a 'waypoint'")
+        raise InputError("a 'position' needs an origin, given in start; send a 'waypoint' [x, y] instead")
     if not isinstance(value, dict):
         raise InputError(f"position must be an object {{'lat', 'lon'[, 'alt']}}, got {value!r}")
     unknown = sorted(set(value) - {"lat", "lon", "alt"})

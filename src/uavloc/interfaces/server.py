@@ -158,7 +158,8 @@ class Server:
         return {
             "planner": name,
             "measurements": len(session.measurements),
-            "scenario": scenario.to_dict(),
+            "num_waypoints": scenario.num_waypoints,
+            "scenario_digest": scenario.digest(),
             "warnings": warnings,
         }
 
