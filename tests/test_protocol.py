@@ -554,3 +554,16 @@ def test_the_example_client_flies_the_simulator_through_the_protocol(tmp_path):
     assert "waypoint 4:" in run.stdout and "final estimate" in run.stdout
     ops = [json.loads(line)["op"] for line in (tmp_path / "j.jsonl").read_text().splitlines()]
     assert ops[0] == "start" and ops.count("next") == 4 and ops[-1] == "stop"
+
+
+def test_a_session_holds_a_bounded_number_of_measurements(monkeypatch):
+    monkeypatch.setattr(server_module, "MAX_MEASUREMENTS", 4)
+    server = Server(None, io.StringIO())
+    rng = np.random.default_rng(7)
+    assert server.handle(_line_of(_start(rng, planner="orbit")))["measurements"] == 3
+    u = [150.0, 60.0]
+    assert server.handle(_line_of({"op": "measure", "waypoint": u, "ranges": _ranges(rng, u)}))["accepted"]
+    r = server.handle(_line_of({"op": "measure", "waypoint": u, "ranges": _ranges(rng, u)}))
+    assert r["code"] == "limit" and "stop it and start a new one" in r["error"]
+    too_many = server.handle(_line_of({"op": "measure", "waypoint": u, "ranges": [100.0] * 10_001}))
+    assert too_many["code"] == "limit"

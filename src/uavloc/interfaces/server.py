@@ -22,7 +22,7 @@ from uavloc.errors import ConfigError, UavlocError
 from uavloc.interfaces import protocol as P
 from uavloc.interfaces.geo import origin_from_json, position_to_local, to_geodetic
 from uavloc.interfaces.journal import Journal, read_journal
-from uavloc.online import FIELD_SETTINGS, MissionSettings, OnlinePlanner
+from uavloc.online import FIELD_SETTINGS, MAX_MEASUREMENTS, MissionSettings, OnlinePlanner
 from uavloc.planners import make_planner, planner_class
 from uavloc.scenario import Scenario
 from uavloc.settings import check_fields
@@ -172,7 +172,14 @@ class Server:
 
     def _op_measure(self, f: dict[str, Any]) -> dict[str, Any]:
         session = self._need_session()
-        res = self._measure(session, P.measure_args(f))
+        args = P.measure_args(f)
+        if len(session.measurements) >= MAX_MEASUREMENTS:
+            raise P.ProtocolError(
+                f"the session holds {MAX_MEASUREMENTS} measurements, the most it accepts; stop it and "
+                "start a new one",
+                "limit",
+            )
+        res = self._measure(session, args)
         return {
             "accepted": res.accepted,
             "seq": res.seq,
