@@ -21,7 +21,7 @@ from uavloc.online import (
     screen_samples,
 )
 from uavloc.planners import Plan, Planner, make_planner, toward
-from uavloc.region import ConfidenceRegion, boundary_arcs
+from uavloc.region import ConfidenceRegion, boundary_arcs, chebyshev_circle
 from uavloc.scenario import Scenario
 from uavloc.sensing import confidence_interval, noise_std_m, sample_ranges, slant_range_m
 
@@ -84,24 +84,29 @@ def test_fly_is_an_online_session_fed_by_the_simulator(scheme):
 
 
 def test_study_settings_keep_the_papers_region_and_field_settings_repair_it():
-    assert MissionSettings().repair_empty is False and MissionSettings().incremental_arcs is False
-    assert FIELD_SETTINGS.repair_empty is True and FIELD_SETTINGS.incremental_arcs is True
-    cfg = parse_config({"mission": {"repair_empty": True, "incremental_arcs": True}})
-    assert cfg.mission.repair_empty and cfg.mission.incremental_arcs
+    assert MissionSettings().repair_empty is False
+    assert FIELD_SETTINGS.repair_empty is True
+    cfg = parse_config({"mission": {"repair_empty": True}})
+    assert cfg.mission.repair_empty
     with pytest.raises(ConfigError, match="repair_empty"):
         parse_config({"mission": {"repair_empty": "yes"}})
     with pytest.raises(ConfigError, match="must be true or false"):
-        MissionSettings(incremental_arcs=1)
+        MissionSettings(repair_empty=1)
 
 
-def test_incremental_arcs_agree_with_the_sweep_to_rounding():
+def test_the_sessions_incremental_arcs_agree_with_the_sweep():
+    """Each region's arcs are updated from the previous ones; a sweep of all annuli agrees."""
     sc = OTHER.replace(num_waypoints=6)
-    sweep = fly(sc, make_planner("lawnmower"), 4, EXACT)
-    inc = fly(sc, make_planner("lawnmower"), 4, dataclasses.replace(EXACT, incremental_arcs=True))
-    assert [(r.x, r.y) for r in sweep.records] == [(r.x, r.y) for r in inc.records]
-    for a, b in zip(sweep.records, inc.records, strict=True):
-        assert b.R_exact == pytest.approx(a.R_exact, rel=1e-9)
-        assert b.covered == a.covered
+    mission = fly(sc, make_planner("lawnmower"), 4, EXACT)
+    checked = 0
+    for summary in mission.summaries:
+        swept = chebyshev_circle(boundary_arcs(summary.region))
+        if summary.exact is None:
+            assert swept is None
+            continue
+        checked += 1
+        assert summary.exact.radius_m == pytest.approx(swept.radius_m, rel=1e-9)
+    assert checked >= 3
 
 
 def test_screening_drops_bad_samples_and_uses_the_rest():

@@ -92,12 +92,6 @@ class MissionSettings:
         When ``S_n`` becomes empty (an interval missed its range), report the region of points
         that miss the fewest annuli instead (``docs/field.md``). Off by default, so that studies
         record the paper's ``S_n``; on by default in the field (:data:`FIELD_SETTINGS`).
-    incremental_arcs : bool
-        Update the boundary arcs of ``S_n`` from those of ``S_{n-1}`` in O(K)
-        (:func:`~uavloc.region.exact.add_annulus`) instead of sweeping all ``K`` annuli in O(K^2).
-        Both agree to rounding, not to the bit, so studies keep the sweep (their recorded results
-        stay reproducible) and field sessions, which may run to :data:`MAX_MEASUREMENTS`
-        annuli, update incrementally (:data:`FIELD_SETTINGS`).
     """
 
     estimator: Estimator = "sampling"
@@ -106,7 +100,6 @@ class MissionSettings:
     score_ml: bool = True
     solver_path: SolverPath = "fast"
     repair_empty: bool = False
-    incremental_arcs: bool = False
 
     def __post_init__(self) -> None:
         check_solver_path(self.solver_path)
@@ -116,14 +109,13 @@ class MissionSettings:
             raise ConfigError(f"projection_samples = {self.projection_samples} must be >= 1")
         if self.relaxed_method not in ("fast", "sdp"):
             raise ConfigError(f"relaxed_method = {self.relaxed_method!r} must be 'fast' or 'sdp'")
-        for name in ("score_ml", "repair_empty", "incremental_arcs"):
+        for name in ("score_ml", "repair_empty"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} = {getattr(self, name)!r} must be true or false")
 
 
-#: The settings of a field session unless told otherwise: the empty-region repair and the
-#: incremental arc update are on.
-FIELD_SETTINGS = MissionSettings(repair_empty=True, incremental_arcs=True)
+#: The settings of a field session unless told otherwise: the empty-region repair is on.
+FIELD_SETTINGS = MissionSettings(repair_empty=True)
 
 
 @dataclass(frozen=True)
@@ -447,7 +439,7 @@ class OnlinePlanner:
         ci = confidence_interval(kept, sc.altitude_m, sc.interval_level)
         inner, outer = float(ci.inner_m), float(ci.outer_m)
         annuli = self._annuli.with_annulus(u, inner, outer)
-        if self._misses == 0 and st.incremental_arcs:
+        if self._misses == 0:
             arcs = add_annulus(self._arcs, u, inner, outer)  # from the arcs of S_{n-1}, O(K)
         else:
             arcs = boundary_arcs(annuli if self._misses == 0 else annuli.tolerating(self._misses))

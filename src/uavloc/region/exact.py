@@ -517,14 +517,11 @@ def farthest_point(region: RegionLike, point_m: ArrayLike) -> tuple[FloatArray, 
     theta = np.arctan2(v[:, 1], v[:, 0])
     radial_ok = arcs.contains_angle(theta) & (vn > 0.0)
     radial_d = np.where(radial_ok, vn + arcs.radii_m, -np.inf)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        radial_q = arcs.centers_m + arcs.radii_m[:, None] * v / vn[:, None]
     ends = arcs.endpoints_m.reshape(-1, 2)
     end_d = np.hypot(ends[:, 0] - p[0], ends[:, 1] - p[1])
-    i_end = int(np.argmax(end_d))
-    i_rad = int(np.argmax(radial_d))
-    if radial_d[i_rad] > end_d[i_end]:
-        q = arcs.centers_m[i_rad] + arcs.radii_m[i_rad] * v[i_rad] / vn[i_rad]
-        return q, float(radial_d[i_rad])
-    return ends[i_end].copy(), float(end_d[i_end])
+    return _pick_extreme(np.vstack([radial_q, ends]), np.concatenate([radial_d, end_d]), -1.0, arcs)
 
 
 def area_m2(region: RegionLike) -> float:
@@ -588,14 +585,24 @@ def project(region: RegionLike, point_m: ArrayLike) -> tuple[FloatArray, float] 
     theta = np.arctan2(v[:, 1], v[:, 0])
     radial_ok = arcs.contains_angle(theta) & (vn > 0.0)
     radial_d = np.where(radial_ok, np.abs(vn - arcs.radii_m), np.inf)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        radial_q = arcs.centers_m + arcs.radii_m[:, None] * v / vn[:, None]
     ends = arcs.endpoints_m.reshape(-1, 2)
     end_d = np.hypot(ends[:, 0] - p[0], ends[:, 1] - p[1])
-    i_end = int(np.argmin(end_d))
-    i_rad = int(np.argmin(radial_d))
-    if radial_d[i_rad] < end_d[i_end]:
-        q = arcs.centers_m[i_rad] + arcs.radii_m[i_rad] * v[i_rad] / vn[i_rad]
-        return q, float(radial_d[i_rad])
-    return ends[i_end].copy(), float(end_d[i_end])
+    return _pick_extreme(np.vstack([radial_q, ends]), np.concatenate([radial_d, end_d]), 1.0, arcs)
+
+
+def _pick_extreme(points: FloatArray, dist: FloatArray, sign: float, arcs: Arcs) -> tuple[FloatArray, float]:
+    """The candidate of least ``sign * dist``, ties broken by geometry, not by the order of the arcs.
+
+    Candidates within the region's tolerance of the best go to the smallest ``(x, y)``: mirror-image
+    regions tie exactly, and the arcs of the sweep and of :func:`add_annulus` come in other orders.
+    """
+    key = sign * dist
+    best = float(np.min(key))
+    near = np.flatnonzero(key <= best + arcs.region.tolerance_m)
+    pick = near[np.lexsort((points[near, 1], points[near, 0]))[0]]
+    return points[pick].copy(), float(dist[pick])
 
 
 def _witnesses(arcs: Arcs, origin: FloatArray) -> list[tuple[float, float]]:
