@@ -60,6 +60,8 @@ def _plan_both(name, obs, settings, seed):
 
 def _objective_scale(name, obs, plan):
     """The magnitude the planner's objective is a difference of."""
+    if name == "exact":  # a predicted radius: relative to the region's radius
+        return obs.summary.exact.radius_m
     if name in ("alg2", "baseline2"):
         # F = O^2 - |u - s|^2: both terms are about the squared distance to the estimate.
         d = np.hypot(*(plan.waypoint_m - obs.summary.estimate_m))
@@ -77,8 +79,9 @@ def _objective_scale(name, obs, plan):
         ("alg2", {"extreme": "exact", "outer_model": "model"}),
         ("baseline2", {}),
         ("crb", {}),
+        ("exact", {}),
     ],
-    ids=["alg1", "alg1-direct-model", "alg2", "alg2-exact-model", "baseline2", "crb"],
+    ids=["alg1", "alg1-direct-model", "alg2", "alg2-exact-model", "baseline2", "crb", "exact"],
 )
 def test_both_paths_decide_alike_at_every_step(name, settings, scenario):
     sc = SCENARIOS[scenario]

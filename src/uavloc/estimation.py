@@ -97,7 +97,7 @@ def ml_estimate(
     """Return the maximum-likelihood target position: a grid over the area, then local refinement.
 
     The vectorized likelihood on a grid over the area, and at the crossings of the ground circles
-    of every pair of mean ranges, picks the ``starts`` best points (at least 1.5 grid steps apart,
+    of pairs of mean ranges, picks the ``starts`` best points (at least 1.5 grid steps apart,
     so mirror-image minima of a nearly collinear flight are both tried); each is refined to its
     local minimum, and the best wins. The crossings matter: near a waypoint the likelihood is a
     valley as narrow as ``sigma = eta h^2`` (0.12 m at h = 50 m), which a grid misses entirely.
@@ -161,15 +161,24 @@ def _area_grid(lx: float, ly: float, step_m: float) -> FloatArray:
 
 
 def _range_crossings(stats: RangeStats, scenario: Scenario) -> FloatArray:
-    """Where the ground circles of the mean ranges of two waypoints cross (both points of every pair)."""
+    """Where the ground circles of the mean ranges of two waypoints cross, for O(K) pairs.
+
+    The pairs are consecutive waypoints and each waypoint with the latest one: enough to put a
+    start in every narrow valley, and linear in the number of waypoints (all pairs would be
+    quadratic, and the likelihood is evaluated at each point).
+    """
     radius = np.sqrt(np.maximum(stats.mean_m**2 - scenario.altitude_m**2, 0.0))
-    i, j = np.triu_indices(len(radius), k=1)
-    ci, cj = stats.waypoints_m[i], stats.waypoints_m[j]
+    k = len(radius)
+    if k < 2:
+        return np.zeros((0, 2))
+    first = np.concatenate([np.arange(k - 1), np.arange(k - 2)])
+    second = np.concatenate([np.arange(1, k), np.full(k - 2, k - 1)])
+    ci, cj = stats.waypoints_m[first], stats.waypoints_m[second]
     d = np.hypot(*(cj - ci).T)
     ok = d > 1e-9
-    ci, cj, ri, rj, d = ci[ok], cj[ok], radius[i][ok], radius[j][ok], d[ok]
+    ci, cj, ri, rj, d = ci[ok], cj[ok], radius[first][ok], radius[second][ok], d[ok]
     along = (ri * ri - rj * rj + d * d) / (2.0 * d)
-    # Circles that miss each other still give their nearest points (h clipped at 0).
+    # Circles that miss each other still give their nearest points (the half chord clipped at 0).
     half = np.sqrt(np.maximum(ri * ri - along * along, 0.0))
     axis = (cj - ci) / d[:, None]
     normal = np.stack([-axis[:, 1], axis[:, 0]], axis=1)

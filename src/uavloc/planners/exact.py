@@ -166,25 +166,50 @@ class ExactPlanner(Planner):
     def _scores(
         self, arcs: Arcs, candidates: FloatArray, hypotheses: list[FloatArray], sc: Scenario
     ) -> FloatArray:
-        """Each candidate's predicted radius (plus the area term), over the hypotheses."""
+        """Each candidate's score: its predicted radius plus the area term, over the hypotheses.
+
+        The reference path predicts each region exactly (:func:`~uavloc.region.exact.add_annulus`
+        and the exact Chebyshev circle). The fast path screens all candidates at once
+        (:func:`~uavloc.region.prediction.intersect_many`, whose radius is within ~1e-3 of the
+        exact one) and scores the best few exactly, so both paths choose alike.
+        """
+        batch = self.solver_path == "fast" and float(np.min(arcs.radii_m)) > arcs.region.tolerance_m
+        if not batch:
+            return self._exact_scores(arcs, candidates, hypotheses, sc)
         st = self.settings
         per = []
         for p in hypotheses:
             inner, outer = expected_annulus_m(np.hypot(*(candidates - p).T), sc)
-            if float(np.min(arcs.radii_m)) > arcs.region.tolerance_m:
-                predicted = intersect_many(arcs, candidates, inner, outer)
-                radius, area = predicted.radius_m, predicted.area_m2
-            else:  # a region reduced to a point: the general geometry handles it
-                regions = [
-                    add_annulus(arcs, u, float(i), float(o))
-                    for u, i, o in zip(candidates, inner, outer, strict=True)
-                ]
-                circles = [chebyshev_circle(r) for r in regions]
-                radius = np.array([0.0 if c is None else c.radius_m for c in circles])
-                area = np.array([area_m2(r) for r in regions])
-            per.append(radius + st.area_weight * np.sqrt(area / math.pi))
-        stacked = np.array(per)
-        return stacked.max(axis=0) if st.robust == "max" else stacked.mean(axis=0)
+            predicted = intersect_many(arcs, candidates, inner, outer)
+            per.append(predicted.radius_m + st.area_weight * np.sqrt(predicted.area_m2 / math.pi))
+        scores = _combine(np.array(per), st.robust)
+        best = np.argsort(scores, kind="stable")[:_RESCORED]
+        scores[best] = self._exact_scores(arcs, candidates[best], hypotheses, sc)
+        return scores
+
+    def _exact_scores(
+        self, arcs: Arcs, candidates: FloatArray, hypotheses: list[FloatArray], sc: Scenario
+    ) -> FloatArray:
+        per = []
+        for p in hypotheses:
+            inner, outer = expected_annulus_m(np.hypot(*(candidates - p).T), sc)
+            row = []
+            for u, i, o in zip(candidates, inner, outer, strict=True):
+                region = add_annulus(arcs, u, float(i), float(o))
+                circle = chebyshev_circle(region)
+                radius = 0.0 if circle is None else circle.radius_m
+                row.append(radius + self.settings.area_weight * math.sqrt(area_m2(region) / math.pi))
+            per.append(row)
+        return _combine(np.array(per), self.settings.robust)
+
+
+#: Candidates the fast path scores exactly after its batched screening.
+_RESCORED = 3
+
+
+def _combine(per_hypothesis: FloatArray, robust: str) -> FloatArray:
+    """Scores over the hypotheses (rows): the largest or the mean."""
+    return per_hypothesis.max(axis=0) if robust == "max" else per_hypothesis.mean(axis=0)
 
 
 def _hypotheses(arcs: Arcs, center: FloatArray, count: int) -> list[FloatArray]:
