@@ -50,8 +50,9 @@ class LiftedRows:
 
     g: FloatArray
     h: FloatArray
-    planes: list[Plane]
     size: FloatArray
+    coords: tuple[list[float], list[float], list[float], list[float]]  # u_x, u_y, k, size per row
+    annuli: int
 
     @classmethod
     def of(cls, u: FloatArray, inner: FloatArray, outer: FloatArray) -> LiftedRows:
@@ -59,27 +60,31 @@ class LiftedRows:
         k = len(u)
         uu = u[:, 0] * u[:, 0] + u[:, 1] * u[:, 1]
         kk = np.concatenate([outer * outer - uu, inner * inner - uu])
+        sig = np.repeat([1.0, -1.0], k)
         g = np.empty((2 * k, 3))
-        g[:k, :2] = -2.0 * u
-        g[k:, :2] = 2.0 * u
-        g[:k, 2] = 1.0
-        g[k:, 2] = -1.0
-        h = np.concatenate([kk[:k], -kk[k:]])
-        ux, uy, kl = u[:, 0].tolist() * 2, u[:, 1].tolist() * 2, kk.tolist()
-        planes = [(ux[i], uy[i], kl[i], 1.0 if i < k else -1.0) for i in range(2 * k)]
+        g[:, :2] = -2.0 * sig[:, None] * np.vstack([u, u])
+        g[:, 2] = sig
         radius2 = np.concatenate([np.where(np.isfinite(outer), outer * outer, 0.0), inner * inner])
-        return cls(g, h, planes, 1.0 + np.concatenate([uu, uu]) + radius2)
+        size = 1.0 + np.concatenate([uu, uu]) + radius2
+        # Scaled by the row sizes once, so that every check is one product (see most_violated).
+        coords = (u[:, 0].tolist() * 2, u[:, 1].tolist() * 2, kk.tolist(), size.tolist())
+        return cls(g / size[:, None], sig * kk / size, size, coords, k)
+
+    @property
+    def count(self) -> int:
+        """Number of rows, ``2 K``."""
+        return 2 * self.annuli
+
+    def plane(self, i: int) -> Plane:
+        """Row ``i`` as ``(u_x, u_y, k, sigma)``."""
+        ux, uy, kk, _ = self.coords
+        return ux[i], uy[i], kk[i], 1.0 if i < self.annuli else -1.0
 
     def most_violated(self, x: Point) -> tuple[int, float]:
         """Index and relative amount (violation / row size) of the most violated row at ``x``."""
-        viol = (self.g @ np.asarray(x) - self.h) / self.size
+        viol = self.g @ x - self.h  # rows are stored divided by their sizes
         worst = int(viol.argmax())
         return worst, float(viol[worst])
-
-
-def _slack(plane: Plane, x: Point) -> float:
-    ux, uy, kk, sig = plane
-    return sig * (x[2] - 2.0 * (ux * x[0] + uy * x[1]) - kk)
 
 
 # --------------------------------------------------------------------------- (16): max w - |s|^2
@@ -90,9 +95,9 @@ def max_excess(rows: LiftedRows, start: int, tol: float) -> tuple[Point, list[in
     status is ``"infeasible"`` when the polyhedron is empty or lies below the paraboloid.
     """
     active = [start]
-    x = _plane_optimum([rows.planes[start]])
+    x = _plane_optimum([rows.plane(start)])
     assert x is not None
-    for _ in range(4 * len(rows.planes) + 10):
+    for _ in range(4 * rows.count + 10):
         worst, viol = rows.most_violated(x)
         if viol <= tol:
             break
@@ -100,6 +105,9 @@ def max_excess(rows: LiftedRows, start: int, tol: float) -> tuple[Point, list[in
         if x_new is None:
             return x, active, INFEASIBLE
         x = x_new
+        if x[2] - x[0] * x[0] - x[1] * x[1] < -tol:
+            # Below the paraboloid already: the optimum only falls as rows are added.
+            return x, active, INFEASIBLE
     else:  # pragma: no cover - the strict decrease bounds the loop far below this cap
         return x, active, "iteration_limit"
     if x[2] - x[0] * x[0] - x[1] * x[1] < -tol:
@@ -161,7 +169,7 @@ def active_weights(active: list[int], rows: LiftedRows, x: Point) -> list[float]
     Solved in closed form for one or two active rows and for three independent ones; degenerate
     cases go to NNLS.
     """
-    planes = rows.planes
+    planes = {i: rows.plane(i) for i in active}
     if len(active) == 1:
         return [1.0]
     sx, sy = x[0], x[1]
@@ -184,7 +192,8 @@ def active_weights(active: list[int], rows: LiftedRows, x: Point) -> list[float]
             lam = [(1.0 - lb - lc) * s1, lb * s2, lc * s3]
             if min(lam) >= -1e-9:
                 return [max(v, 0.0) for v in lam]
-    lam, _ = nnls(rows.g[active].T, np.array([-2.0 * sx, -2.0 * sy, 1.0]))
+    g = rows.g[active] * rows.size[active, None]  # the rows as written, not divided by their size
+    lam, _ = nnls(g.T, np.array([-2.0 * sx, -2.0 * sy, 1.0]))
     return lam.tolist()
 
 
@@ -230,7 +239,7 @@ def min_distance(rows: LiftedRows, target: tuple[float, float], tol: float) -> t
 
     x: Point = (tx, ty, tx * tx + ty * ty)
     active: list[int] = []
-    for _ in range(4 * len(rows.planes) + 10):
+    for _ in range(4 * rows.count + 10):
         worst, viol = rows.most_violated(x)
         if viol <= tol:
             return x, OPTIMAL
@@ -278,19 +287,20 @@ def _add_to_active(
     candidate must also lie on or above the paraboloid (the objective does not keep it there).
     ``tol`` is relative to each row's size.
     """
-    planes = rows.planes
     pool = [*active, new]
-    pool_planes = [planes[i] for i in pool]
-    pool_tol = [tol * float(rows.size[i]) for i in pool]
+    planes = {i: rows.plane(i) for i in pool}
+    sizes = rows.coords[3]
+    checks = [(*planes[i], tol * sizes[i]) for i in pool]
     first = ((new, *rest) for size in (0, 1, 2) for rest in combinations(active, size))
     fallback = (c for size in (1, 2, 3) for c in combinations(pool, size))
     for attempt in (first, fallback):
         cands = [(value(x), x) for subset in attempt for x in candidates_of([planes[i] for i in subset])]
-        cands.sort(key=lambda c: c[0])
+        cands.sort()
         for _, x in cands:
-            if lifted and x[2] - x[0] * x[0] - x[1] * x[1] < -tol:
+            sx, sy, w = x
+            if lifted and w - sx * sx - sy * sy < -tol:
                 continue
-            slack = [_slack(p, x) / t for p, t in zip(pool_planes, pool_tol, strict=True)]
+            slack = [sig * (w - 2.0 * (ux * sx + uy * sy) - kk) / t for ux, uy, kk, sig, t in checks]
             if max(slack) <= 1.0:
                 return x, [i for i, v in zip(pool, slack, strict=True) if v >= -1e3]
     return None, active
