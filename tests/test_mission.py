@@ -83,3 +83,13 @@ def test_baseline1_beats_baseline2_on_the_papers_metric():
         for s in ("baseline1", "baseline2")
     }
     assert np.median(finals["baseline1"]) < np.median(finals["baseline2"])
+
+
+def test_one_seed_sequence_flies_the_same_mission_twice():
+    """Passing a SeedSequence does not advance it: two planners on it see the same noise."""
+    sc = Scenario.paper().replace(num_waypoints=3)
+    root = np.random.SeedSequence([3, 4])
+    a = fly(sc, make_planner("orbit"), root, MissionSettings(estimator="exact", score_ml=False))
+    b = fly(sc, make_planner("orbit"), root, MissionSettings(estimator="exact", score_ml=False))
+    assert [r.outer for r in a.records] == [r.outer for r in b.records]
+    assert root.n_children_spawned == 0

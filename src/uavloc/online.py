@@ -315,7 +315,7 @@ class OnlinePlanner:
         self.position_tolerance_m = float(position_tolerance_m)
         root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         self._seed = _seed_state(root)
-        meas_ss, est_ss, plan_ss = root.spawn(3)
+        meas_ss, est_ss, plan_ss = _children(root, 3)
         #: The measurement stream of the session's seed, for a simulator measuring for it.
         self.measurement_seed: np.random.SeedSequence = meas_ss
         self._est_rng = np.random.default_rng(est_ss)
@@ -770,6 +770,19 @@ def _samples(ranges: ArrayLike) -> FloatArray:
     if x.size > MAX_SAMPLES:
         raise InputError(f"{x.size} samples in one measurement; at most {MAX_SAMPLES} are accepted")
     return x
+
+
+def _children(root: np.random.SeedSequence, count: int) -> list[np.random.SeedSequence]:
+    """What ``root.spawn(count)`` returns, without advancing ``root``.
+
+    A caller who passes the same ``SeedSequence`` twice gets the same streams twice (two planners
+    flown on one seed are then paired), where ``spawn`` would hand out new children each time.
+    """
+    first = root.n_children_spawned
+    return [
+        np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, first + i), pool_size=root.pool_size)
+        for i in range(count)
+    ]
 
 
 def _seed_state(root: np.random.SeedSequence) -> dict[str, Any]:

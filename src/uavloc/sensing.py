@@ -220,18 +220,23 @@ class OuterRadiusModel:
         return np.sqrt(self.outer_sq_m2(ground_distance_m))
 
 
-def expected_annulus_m(ground_distance_m: ArrayLike, scenario: Scenario) -> tuple[FloatArray, FloatArray]:
+def expected_annulus_m(
+    ground_distance_m: ArrayLike, scenario: Scenario, offset_sigmas: float = 0.0
+) -> tuple[FloatArray, FloatArray]:
     """The inner and outer ground radii of the annulus a measurement is expected to give.
 
     The interval (8) of a measurement at ground distance ``rho`` from the target, when the sample
-    mean equals the true slant range ``D = sqrt(rho^2 + h^2)`` and the sample deviation equals
-    ``sigma = eta D^2``: ``[D - t sigma / sqrt(M), D + t sigma / sqrt(M)]``, clamped at ``h``.
+    deviation equals ``sigma = eta D^2`` and the sample mean is ``D + offset sigma / sqrt(M)`` (the
+    mean is off the true slant range ``D = sqrt(rho^2 + h^2)`` by ``N(0, sigma^2 / M)``; 0 gives the
+    centred interval): ``[mean - t sigma / sqrt(M), mean + t sigma / sqrt(M)]``, clamped at ``h``.
     """
     rho = np.asarray(ground_distance_m, dtype=float)
     h = scenario.altitude_m
     d = np.sqrt(h * h + rho * rho)
-    half = scenario.t_quantile * scenario.eta_per_m * d * d / np.sqrt(scenario.samples_per_waypoint)
-    return ground_radius_m(d - half, h), ground_radius_m(d + half, h)
+    spread = scenario.eta_per_m * d * d / np.sqrt(scenario.samples_per_waypoint)  # sigma / sqrt(M)
+    mean = d + offset_sigmas * spread
+    half = scenario.t_quantile * spread
+    return ground_radius_m(mean - half, h), ground_radius_m(mean + half, h)
 
 
 def best_ground_distance_m(scenario: Scenario) -> float:

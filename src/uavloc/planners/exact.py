@@ -67,6 +67,11 @@ class ExactSettings:
         Weight of the predicted region's area-equivalent radius ``sqrt(area / pi)`` beside its
         Chebyshev radius in the score. One measurement cannot shrink the radius of a round region
         (it cuts only one direction), but it shrinks its area; without this term such steps tie.
+    offsets : {1, 3}
+        Where the predicted interval is centred: on the hypothesis' true range only, or also
+        ``sqrt(3)`` standard errors on either side (the 3-point Gauss-Hermite rule for the sample
+        mean's normal error, weights 1/6, 2/3, 1/6). A region already narrower than one annulus
+        is cut only by the interval's random offset, which the centred prediction cannot see.
     """
 
     bearings: int = 16
@@ -75,6 +80,7 @@ class ExactSettings:
     robust: Literal["max", "mean"] = "mean"
     transit: Literal["dash", "axis", "greedy"] = "axis"
     area_weight: float = 0.5
+    offsets: int = 3
 
     def __post_init__(self) -> None:
         if not 3 <= self.bearings <= 360:
@@ -91,6 +97,8 @@ class ExactSettings:
             raise ConfigError(f"transit = {self.transit!r} must be 'dash', 'axis' or 'greedy'")
         if not 0.0 <= self.area_weight <= 10.0:
             raise ConfigError(f"area_weight = {self.area_weight} must be in [0, 10]")
+        if self.offsets not in (1, 3):
+            raise ConfigError(f"offsets = {self.offsets} must be 1 or 3")
 
 
 class ExactPlanner(Planner):
@@ -178,21 +186,32 @@ class ExactPlanner(Planner):
             return self._exact_scores(arcs, candidates, hypotheses, sc)
         st = self.settings
         per = []
-        for p in hypotheses:
-            inner, outer = expected_annulus_m(np.hypot(*(candidates - p).T), sc)
+        for p, offset in self._cases(hypotheses):
+            inner, outer = expected_annulus_m(np.hypot(*(candidates - p).T), sc, offset)
             predicted = intersect_many(arcs, candidates, inner, outer)
             per.append(predicted.radius_m + st.area_weight * np.sqrt(predicted.area_m2 / math.pi))
-        scores = _combine(np.array(per), st.robust)
+        scores = self._combine(np.array(per), len(hypotheses))
         best = np.argsort(scores, kind="stable")[:_RESCORED]
         scores[best] = self._exact_scores(arcs, candidates[best], hypotheses, sc)
         return scores
+
+    def _cases(self, hypotheses: list[FloatArray]) -> list[tuple[FloatArray, float]]:
+        """Every (hypothesis, offset of the interval's centre in standard errors) to predict."""
+        offsets = _GAUSS_HERMITE[self.settings.offsets][0]
+        return [(p, float(o)) for p in hypotheses for o in offsets]
+
+    def _combine(self, per_case: FloatArray, count: int) -> FloatArray:
+        """Scores over the cases (rows): offsets averaged by their weights, then hypotheses combined."""
+        weights = _GAUSS_HERMITE[self.settings.offsets][1]
+        expected = (per_case.reshape(count, len(weights), -1) * weights[None, :, None]).sum(axis=1)
+        return expected.max(axis=0) if self.settings.robust == "max" else expected.mean(axis=0)
 
     def _exact_scores(
         self, arcs: Arcs, candidates: FloatArray, hypotheses: list[FloatArray], sc: Scenario
     ) -> FloatArray:
         per = []
-        for p in hypotheses:
-            inner, outer = expected_annulus_m(np.hypot(*(candidates - p).T), sc)
+        for p, offset in self._cases(hypotheses):
+            inner, outer = expected_annulus_m(np.hypot(*(candidates - p).T), sc, offset)
             row = []
             for u, i, o in zip(candidates, inner, outer, strict=True):
                 region = add_annulus(arcs, u, float(i), float(o))
@@ -200,16 +219,18 @@ class ExactPlanner(Planner):
                 radius = 0.0 if circle is None else circle.radius_m
                 row.append(radius + self.settings.area_weight * math.sqrt(area_m2(region) / math.pi))
             per.append(row)
-        return _combine(np.array(per), self.settings.robust)
+        return self._combine(np.array(per), len(hypotheses))
 
 
 #: Candidates the fast path scores exactly after its batched screening.
 _RESCORED = 3
 
 
-def _combine(per_hypothesis: FloatArray, robust: str) -> FloatArray:
-    """Scores over the hypotheses (rows): the largest or the mean."""
-    return per_hypothesis.max(axis=0) if robust == "max" else per_hypothesis.mean(axis=0)
+#: Gauss-Hermite rules for the expectation over a standard normal: nodes and weights.
+_GAUSS_HERMITE = {
+    1: (np.array([0.0]), np.array([1.0])),
+    3: (np.array([-math.sqrt(3.0), 0.0, math.sqrt(3.0)]), np.array([1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0])),
+}
 
 
 def _hypotheses(arcs: Arcs, center: FloatArray, count: int) -> list[FloatArray]:
