@@ -14,7 +14,35 @@ import numpy as np
 
 from _report import best_of, machine, stats_row, write_section
 from uavloc.region import ConfidenceRegion, chebyshev_circle, relaxed_fast, relaxed_sdp
+from uavloc.scenario import Scenario
 from uavloc.testing import random_region
+
+#: Scenarios other than Table I: altitude, confidence level and samples per waypoint.
+HELD_OUT = tuple(
+    Scenario.paper().replace(altitude_m=h, confidence=a, samples_per_waypoint=m)
+    for h, a, m in ((50.0, 0.9, 11), (50.0, 0.99, 41), (150.0, 0.9, 41), (150.0, 0.99, 11), (80.0, 0.95, 21))
+)
+
+
+def held_out(count: int, seed: int) -> str:
+    """Fast relaxed and exact circle times on regions of the held-out scenarios, one row each."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for sc in HELD_OUT:
+        regions = [random_region(rng, sc, num_annuli=int(rng.integers(4, 30)))[0] for _ in range(count)]
+        t_fast = [best_of(lambda reg=reg: relaxed_fast(reg), 5) for reg in regions]
+        t_exact = [
+            best_of(
+                lambda reg=reg: chebyshev_circle(ConfidenceRegion(reg.centers_m, reg.inner_m, reg.outer_m)), 3
+            )
+            for reg in regions
+        ]
+        rows.append(
+            f"| h = {sc.altitude_m:g} m, alpha = {sc.confidence:g}, M = {sc.samples_per_waypoint} "
+            f"| {np.median(t_fast) * 1e6:.1f} | {np.percentile(t_fast, 95) * 1e6:.1f} "
+            f"| {np.median(t_exact) * 1e6:.0f} | {np.percentile(t_exact, 95) * 1e6:.0f} |"
+        )
+    return "\n".join(rows)
 
 
 def main() -> None:
@@ -50,6 +78,7 @@ def main() -> None:
             dr = max(dr, abs(fast.radius_m - sdp2.radius_m) / sdp2.radius_m)
             dc = max(dc, math.dist(fast.center_m, sdp2.center_m) / sdp2.radius_m)
 
+    held = held_out(args.regions // 5, args.seed + 1)
     med = {
         k: float(np.median(v))
         for k, v in {"fast": t_fast, "sdp1": t_sdp1, "sdp2": t_sdp2, "exact": t_exact}.items()
@@ -75,6 +104,14 @@ def main() -> None:
 - Agreement fast vs refined SDP: radius {dr:.1e} relative, centre {dc:.1e} of the radius (regions with
   R >= 1 cm); largest absolute radius difference over all regions {da:.1e} m ({tiny} regions have R < 1 cm:
   an outer bound clamped at h collapses them to a point, so they are compared in metres).
+
+Held-out scenarios: {args.regions // 5} regions each, of 4 to 29 annuli (random flights, targets
+uniform in the area); microseconds, best of 5 (relaxed) and 3 (exact) calls per region.
+Targets: relaxed median <= 50 us, exact median <= 1,000 us.
+
+| scenario | relaxed median | relaxed p95 | exact median | exact p95 |
+|---|---|---|---|---|
+{held}
 """
     write_section("chebyshev", body)
     print(body)

@@ -20,7 +20,7 @@ STAGES = (
     ("uavloc.estimation",),
     ("uavloc.region",),
     ("uavloc.planners",),
-    ("uavloc.mission", "uavloc.online"),
+    ("uavloc.mission", "uavloc.online", "uavloc.intake"),
     ("uavloc.testing",),
     ("uavloc.experiments",),
     ("uavloc.interfaces",),

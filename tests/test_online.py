@@ -10,16 +10,9 @@ from hypothesis import strategies as st
 
 from uavloc.errors import ConfigError, InputError
 from uavloc.experiments.config import parse_config
+from uavloc.intake import MIN_SAMPLES, flight_order, plausible_range_m, screen_samples
 from uavloc.mission import MissionSettings, fly
-from uavloc.online import (
-    FIELD_SETTINGS,
-    MIN_SAMPLES,
-    GeoOrigin,
-    OnlinePlanner,
-    flight_order,
-    plausible_range_m,
-    screen_samples,
-)
+from uavloc.online import FIELD_SETTINGS, GeoOrigin, OnlinePlanner
 from uavloc.planners import Plan, Planner, make_planner, toward
 from uavloc.region import ConfidenceRegion, boundary_arcs, chebyshev_circle
 from uavloc.scenario import Scenario

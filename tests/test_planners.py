@@ -300,7 +300,7 @@ def test_exact_measures_across_the_longest_extent():
     bearing = math.degrees(math.atan2(offset[1], offset[0]))
     # across the long (y) extent means looking along y: bearing near +-90 degrees
     assert abs(abs(bearing) - 90.0) <= 25.0, bearing
-    assert plan.status == "greedy" and plan.objective[1] < plan.objective[0]  # better than hovering
+    assert plan.status == "greedy" and len(plan.objective) == 1  # scored, not a transit step
 
 
 @pytest.mark.parametrize("altitude", [50.0, 100.0, 150.0])

@@ -14,8 +14,9 @@ from uavloc.region import (
     is_empty,
     support_point,
 )
+from uavloc.region.enclosing import minimum_enclosing_circle
 from uavloc.region.exact import add_annulus
-from uavloc.region.prediction import intersect_many
+from uavloc.region.prediction import _enclosing_radii, intersect_many
 from uavloc.scenario import Scenario
 from uavloc.sensing import best_ground_distance_m, expected_annulus_m
 
@@ -110,3 +111,23 @@ def test_batched_prediction_equals_one_annulus_at_a_time(seed):
             assert predicted.area_m2[k] == pytest.approx(area_m2(one), rel=1e-7, abs=1e-9)
             checked += 1
     assert checked >= 150
+
+
+def test_grouped_enclosing_radii_equal_welzl_on_thin_and_round_clouds():
+    """The two-point shortcut of the batched radius against Welzl's algorithm, group by group."""
+    rng = np.random.default_rng(37)
+    groups = []
+    for k in range(60):
+        n = int(rng.integers(1, 40))
+        stretch = [1.0, 1e-3, 0.3][k % 3]  # round, thin (two-point support) and in between
+        pts = rng.normal(size=(n, 2)) * np.array([50.0, 50.0 * stretch]) + rng.uniform(-1e3, 1e3, 2)
+        groups.append(pts)
+    owner = np.concatenate([np.full(len(g), i) for i, g in enumerate(groups)])
+    pts = np.concatenate(groups)
+    shuffle = rng.permutation(len(pts))  # the owners need not arrive sorted
+    radii = _enclosing_radii(pts[shuffle, 0], pts[shuffle, 1], owner[shuffle], len(groups) + 1, 1e3)
+    for i, g in enumerate(groups):
+        local = g - g.mean(axis=0)
+        expected = minimum_enclosing_circle([tuple(p) for p in local], 1e3)[2]
+        assert radii[i] == pytest.approx(expected, rel=1e-9, abs=1e-9)
+    assert radii[-1] == 0.0  # a candidate with no points: an empty predicted region

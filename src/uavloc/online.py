@@ -4,7 +4,8 @@
 samples, ``seq``), the region ``S_n`` and the :class:`~uavloc.region.RegionSummary` of every
 region so far, the range statistics, the planner and its random streams. The simulated missions
 (:func:`uavloc.mission.fly`) and the field path (``uavloc plan``) both drive it, so there is one
-loop. Every rule that screens field data lives here, each documented in ``docs/field.md``:
+loop. Every rule that screens field data lives here or in :mod:`uavloc.intake`, each documented in
+``docs/field.md``:
 
 * samples that are NaN, infinite, negative or physically impossible (outside
   ``[h - 6 sigma(h), D_max + 6 sigma(D_max)]``, ``D_max`` the slant range from the waypoint to the
@@ -42,6 +43,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from uavloc.errors import ConfigError, InputError
 from uavloc.estimation import RangeStats, ml_estimate
+from uavloc.intake import MIN_SAMPLES, as_point, as_samples, order_key, screen_samples
 from uavloc.planners.base import Observation, Plan, Planner
 from uavloc.planners.registry import make_planner
 from uavloc.planners.stepset import infeasibility
@@ -50,20 +52,13 @@ from uavloc.region.analysis import ESTIMATORS, Estimator
 from uavloc.region.exact import Arcs, Circle, add_annulus, boundary_arcs, farthest_point
 from uavloc.region.relaxed import RelaxedCircle
 from uavloc.scenario import Scenario
-from uavloc.sensing import RangeInterval, confidence_interval, noise_std_m
+from uavloc.sensing import RangeInterval, confidence_interval
 from uavloc.settings import SolverPath, check_solver_path
 
 FloatArray = NDArray[np.float64]
 
-#: Fewest samples a measurement must keep after screening: the sample variance (6) needs two.
-MIN_SAMPLES = 2
-#: Most samples one measurement may carry (bounds the memory a single request can take).
-MAX_SAMPLES = 10_000
 #: Most measurements one session accepts (the exact geometry of a repaired region is O(K^2)).
 MAX_MEASUREMENTS = 1_000
-#: Samples farther than this many standard deviations from every range the geometry allows are
-#: impossible: a genuine sample lands there with probability below 1e-9.
-PLAUSIBLE_SIGMAS = 6.0
 #: Format name and version of a session log (``save`` files and journals).
 LOG_FORMAT, LOG_VERSION = "uavloc-session", 1
 
@@ -402,11 +397,11 @@ class OnlinePlanner:
         InputError
             The waypoint or samples are malformed, or a limit is exceeded.
         """
-        u = _point(waypoint, "waypoint")
+        u = as_point(waypoint, "waypoint")
         if seq is not None and (isinstance(seq, bool) or not isinstance(seq, (int, np.integer)) or seq < 0):
             raise InputError(f"seq must be an integer >= 0, got {seq!r}")
         seq = None if seq is None else int(seq)
-        samples = _samples(ranges)
+        samples = as_samples(ranges)
         if seq is not None and any(m.seq == seq for m in self._measurements):
             return MeasurementResult(
                 False, u, seq, 0, 0, (f"seq {seq} was already accepted; this repeat is ignored",)
@@ -660,68 +655,6 @@ class OnlinePlanner:
     restore_notes: tuple[str, ...] = ()
 
 
-def order_key(seq: int | None, latest_seq: int, arrival: int) -> tuple[int, int]:
-    """The flight-order key of a measurement: ``(seq, arrival)``.
-
-    A measurement without ``seq`` takes ``latest_seq``, the highest ``seq`` accepted before it
-    (-1 if none): it counts as taken right after that one. Ties go by arrival.
-    """
-    return (seq if seq is not None else latest_seq, arrival)
-
-
-def flight_order(seqs: Sequence[int | None]) -> list[int]:
-    """Indices of measurements (given in arrival order by their ``seq``) in flight order."""
-    keys, latest = [], -1
-    for arrival, seq in enumerate(seqs):
-        keys.append(order_key(seq, latest, arrival))
-        if seq is not None:
-            latest = max(latest, seq)
-    return sorted(range(len(seqs)), key=keys.__getitem__)
-
-
-def screen_samples(
-    samples_m: FloatArray, waypoint_m: FloatArray, scenario: Scenario
-) -> tuple[FloatArray, list[str]]:
-    """Drop NaN, infinite, negative and physically impossible samples; say what was dropped.
-
-    A sample is physically impossible below ``h - 6 sigma(h)`` (the target is on the ground, no
-    nearer than ``h``) or above ``D_max + 6 sigma(D_max)``, with ``D_max`` the slant range from the
-    waypoint to the farthest corner of the area and ``sigma(d) = eta d^2``. A genuine sample lands
-    outside with probability below 1e-9.
-    """
-    lo, hi = plausible_range_m(waypoint_m, scenario)
-    nan = np.isnan(samples_m)
-    inf = np.isinf(samples_m)
-    finite = ~(nan | inf)
-    negative = finite & (samples_m < 0)
-    impossible = finite & ~negative & ((samples_m < lo) | (samples_m > hi))
-    keep = finite & ~negative & ~impossible
-    parts = [
-        f"{int(count)} {what}"
-        for count, what in (
-            (nan.sum(), "NaN or missing"),
-            (inf.sum(), "infinite"),
-            (negative.sum(), "negative"),
-            (impossible.sum(), f"outside the possible [{lo:.1f}, {hi:.1f}] m"),
-        )
-        if count
-    ]
-    warnings = [f"dropped {len(samples_m) - int(keep.sum())} of {len(samples_m)} samples: {', '.join(parts)}"]
-    return samples_m[keep].copy(), (warnings if parts else [])
-
-
-def plausible_range_m(waypoint_m: ArrayLike, scenario: Scenario) -> tuple[float, float]:
-    """The slant ranges a sample at ``waypoint_m`` can have: ``[h - 6 sigma(h), D_max + 6 sigma(D_max)]``."""
-    u = np.asarray(waypoint_m, dtype=float)
-    h, eta = scenario.altitude_m, scenario.eta_per_m
-    lx, ly = scenario.area_m
-    corners = np.array([[0.0, 0.0], [lx, 0.0], [0.0, ly], [lx, ly]])
-    d_max = float(np.sqrt(h * h + np.max(np.sum((corners - u) ** 2, axis=1))))
-    lo = h - PLAUSIBLE_SIGMAS * float(noise_std_m(h, eta))
-    hi = d_max + PLAUSIBLE_SIGMAS * float(noise_std_m(d_max, eta))
-    return lo, hi
-
-
 def parse_log(
     lines: Sequence[str], source: str
 ) -> tuple[dict[str, Any], list[dict[str, Any]], tuple[str, ...]]:
@@ -748,28 +681,6 @@ def parse_log(
     if not parsed or parsed[0].get("op") != "start":
         raise InputError(f"{source}: a session log starts with its 'start' line")
     return parsed[0], parsed[1:], tuple(notes)
-
-
-def _point(value: ArrayLike, what: str) -> FloatArray:
-    try:
-        u = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be a pair of numbers [x, y] in metres, got {value!r}") from None
-    if u.shape != (2,) or not np.all(np.isfinite(u)):
-        raise InputError(f"{what} must be a pair of finite numbers [x, y] in metres, got {value!r}")
-    return u.copy()
-
-
-def _samples(ranges: ArrayLike) -> FloatArray:
-    try:
-        x = np.asarray(ranges, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError("ranges must be a list of numbers (slant ranges in metres)") from None
-    if x.ndim != 1:
-        raise InputError(f"ranges must be a flat list of numbers, got {x.ndim} dimensions")
-    if x.size > MAX_SAMPLES:
-        raise InputError(f"{x.size} samples in one measurement; at most {MAX_SAMPLES} are accepted")
-    return x
 
 
 def _children(root: np.random.SeedSequence, count: int) -> list[np.random.SeedSequence]:
@@ -811,8 +722,6 @@ def _origin_args(data: Mapping[str, Any]) -> dict[str, Any]:
 __all__ = [
     "FIELD_SETTINGS",
     "MAX_MEASUREMENTS",
-    "MAX_SAMPLES",
-    "MIN_SAMPLES",
     "GeoOrigin",
     "Measurement",
     "MeasurementResult",
@@ -820,9 +729,5 @@ __all__ = [
     "OnlinePlanner",
     "Proposal",
     "SessionEstimate",
-    "flight_order",
-    "order_key",
     "parse_log",
-    "plausible_range_m",
-    "screen_samples",
 ]

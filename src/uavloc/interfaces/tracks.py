@@ -18,8 +18,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavloc.errors import InputError, UavlocError
+from uavloc.intake import flight_order
 from uavloc.interfaces.journal import read_journal
-from uavloc.online import GeoOrigin, flight_order
+from uavloc.online import GeoOrigin
 from uavloc.settings import read_text
 
 FloatArray = NDArray[np.float64]

@@ -17,9 +17,13 @@ The paper's planners minimize the relaxed bound (16), which cannot tell a thin a
    around the region's centre, at ``bearings`` bearings, where they are reachable; plus the full
    steps at those bearings and hovering. The bearing that thins the region most is the one across
    its longest extent, which the prediction finds by itself.
-4. **Transit.** While no point of the rings can be reached in one step (the UAV is farther than the
-   region's radius plus the ring plus a step), every candidate would measure from afar: the planner
-   then flies a full step toward the region's centre, stopping on the ring (``transit="dash"``).
+4. **Transit.** Far away every candidate would measure from afar, so the planner flies full
+   steps instead of scoring them. By default (``transit="axis"``) it heads for the nearer of the
+   two ring points on the region's longest extent until that point is within a step plus the
+   region's radius: the annuli gathered on the way, all from about one bearing, leave the region
+   long across that bearing, and the first measurement from the axis cuts that length.
+   ``"dash"`` heads for the region's centre, stopping on the ring, while no ring point is
+   reachable in one step; ``"greedy"`` always scores.
 
 Empty or unbounded regions give nothing to predict: the planner then approaches the estimate's
 ring in the same way.
@@ -61,8 +65,9 @@ class ExactSettings:
         Points of ``S_{n-1}`` the prediction is made for (1: the centre only; up to 5).
     robust : {"max", "mean"}
         A candidate's score over the hypotheses: the largest or the mean predicted radius.
-    transit : {"dash", "greedy"}
-        Far from the region, fly straight toward it (``"dash"``) or score candidates anyway.
+    transit : {"axis", "dash", "greedy"}
+        Far from the region: head for the ring on its longest extent (``"axis"``), for its centre
+        (``"dash"``), or score candidates anyway (``"greedy"``); see the module docstring.
     area_weight : float
         Weight of the predicted region's area-equivalent radius ``sqrt(area / pi)`` beside its
         Chebyshev radius in the score. One measurement cannot shrink the radius of a round region
@@ -140,10 +145,7 @@ class ExactPlanner(Planner):
         candidates = self._candidates(center, previous, sc)
         scores = self._scores(summary.arcs, np.array(candidates), hypotheses, sc)
         best = int(np.argmin(scores))
-        hover = float(scores[0])
-        return Plan(
-            candidates[best], "greedy", len(candidates) * len(hypotheses), (hover, float(scores[best]))
-        )
+        return Plan(candidates[best], "greedy", len(candidates) * len(hypotheses), (float(scores[best]),))
 
     def _approach(self, center: FloatArray, previous: FloatArray, sc: Scenario, status: str) -> Plan:
         """A full step toward ``center``, stopping on the ring around it."""
@@ -177,22 +179,35 @@ class ExactPlanner(Planner):
         """Each candidate's score: its predicted radius plus the area term, over the hypotheses.
 
         The reference path predicts each region exactly (:func:`~uavloc.region.exact.add_annulus`
-        and the exact Chebyshev circle). The fast path screens all candidates at once
-        (:func:`~uavloc.region.prediction.intersect_many`, whose radius is within ~1e-3 of the
-        exact one) and scores the best few exactly, so both paths choose alike.
+        and the exact Chebyshev circle). The fast path screens all candidates at once with
+        :func:`~uavloc.region.prediction.intersect_many`, whose area is exact and whose radius is a
+        lower bound on the exact one (a circle enclosing points of the boundary), so a screened
+        score bounds the exact score from below. It then scores exactly in order of the screened
+        score until the next screened score exceeds the best exact score found: no candidate left
+        can win, so both paths choose the same waypoint. Unscored candidates keep their bound.
         """
         batch = self.solver_path == "fast" and float(np.min(arcs.radii_m)) > arcs.region.tolerance_m
         if not batch:
             return self._exact_scores(arcs, candidates, hypotheses, sc)
-        st = self.settings
-        per = []
-        for p, offset in self._cases(hypotheses):
-            inner, outer = expected_annulus_m(np.hypot(*(candidates - p).T), sc, offset)
-            predicted = intersect_many(arcs, candidates, inner, outer)
-            per.append(predicted.radius_m + st.area_weight * np.sqrt(predicted.area_m2 / math.pi))
-        scores = self._combine(np.array(per), len(hypotheses))
-        best = np.argsort(scores, kind="stable")[:_RESCORED]
-        scores[best] = self._exact_scores(arcs, candidates[best], hypotheses, sc)
+        cases = self._cases(hypotheses)
+        count = len(candidates)
+        inner, outer = [], []
+        for p, offset in cases:
+            i, o = expected_annulus_m(np.hypot(*(candidates - p).T), sc, offset)
+            inner.append(i)
+            outer.append(o)
+        predicted = intersect_many(
+            arcs, np.tile(candidates, (len(cases), 1)), np.concatenate(inner), np.concatenate(outer)
+        )
+        per = predicted.radius_m + self.settings.area_weight * np.sqrt(predicted.area_m2 / math.pi)
+        scores = self._combine(per.reshape(len(cases), count), len(hypotheses))
+        slack = 1e-9 * arcs.region.length_scale_m  # rounding between the two computations
+        best = math.inf
+        for c in np.argsort(scores, kind="stable"):
+            if scores[c] > best + slack:
+                break
+            scores[c] = self._exact_scores(arcs, candidates[c : c + 1], hypotheses, sc)[0]
+            best = min(best, float(scores[c]))
         return scores
 
     def _cases(self, hypotheses: list[FloatArray]) -> list[tuple[FloatArray, float]]:
@@ -220,10 +235,6 @@ class ExactPlanner(Planner):
                 row.append(radius + self.settings.area_weight * math.sqrt(area_m2(region) / math.pi))
             per.append(row)
         return self._combine(np.array(per), len(hypotheses))
-
-
-#: Candidates the fast path scores exactly after its batched screening.
-_RESCORED = 3
 
 
 #: Gauss-Hermite rules for the expectation over a standard normal: nodes and weights.

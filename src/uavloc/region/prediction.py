@@ -112,7 +112,6 @@ def intersect_many(arcs: Arcs, centers_m: FloatArray, inner_m: FloatArray, outer
         pieces2.append((r_c, lo2, hi2, valid & inside, is_outer))
 
     # 3. Area by Green's theorem, and the boundary samples of every kept piece.
-    radius = np.zeros(n_cand)
     area = np.zeros(n_cand)
     frac = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0])
     t0 = arcs.start_rad[None, :, None] + lo1
@@ -122,30 +121,71 @@ def intersect_many(arcs: Arcs, centers_m: FloatArray, inner_m: FloatArray, outer
     for r_c, lo2, hi2, keep2, is_outer in pieces2:
         part2 = _arc_area(uc[:, None, :], r_c[:, None], lo2, hi2)
         area += np.sum(np.where(keep2, part2 if is_outer else -part2, 0.0), axis=1)
-    for c in range(n_cand):
-        pts = []
-        a_idx, p_idx = np.nonzero(keep1[c])
-        if a_idx.size:
-            th = t0[c, a_idx, p_idx][:, None] + (t1[c, a_idx, p_idx] - t0[c, a_idx, p_idx])[:, None] * frac
-            r = arcs.radii_m[a_idx][:, None]
-            pts.append(
-                np.stack([cen[a_idx, 0, None] + r * np.cos(th), cen[a_idx, 1, None] + r * np.sin(th)], -1)
-            )
-        for r_c, lo2, hi2, keep2, _ in pieces2:
-            sel = np.flatnonzero(keep2[c])
-            if sel.size:
-                th = lo2[c, sel][:, None] + (hi2[c, sel] - lo2[c, sel])[:, None] * frac
-                pts.append(np.stack([uc[c, 0] + r_c[c] * np.cos(th), uc[c, 1] + r_c[c] * np.sin(th)], -1))
-        if not pts:
-            continue  # the predicted region is empty
-        cloud = np.concatenate([p.reshape(-1, 2) for p in pts])
-        mid = 0.5 * (cloud.min(axis=0) + cloud.max(axis=0))
-        local = cloud - mid
-        order = np.argsort(-np.einsum("ij,ij->i", local, local))  # far points first: a short Welzl
-        radius[c] = minimum_enclosing_circle(
-            [(float(x), float(y)) for x, y in local[order]], region.length_scale_m
-        )[2]
+    # Boundary samples of every kept piece, flattened with the index of their candidate.
+    owners, xs, ys = [], [], []
+    c_idx, a_idx, p_idx = np.nonzero(keep1)
+    th = t0[c_idx, a_idx, p_idx][:, None] + (t1 - t0)[c_idx, a_idx, p_idx][:, None] * frac
+    r = arcs.radii_m[a_idx][:, None]
+    owners.append(np.repeat(c_idx, frac.size))
+    xs.append((cen[a_idx, 0, None] + r * np.cos(th)).ravel())
+    ys.append((cen[a_idx, 1, None] + r * np.sin(th)).ravel())
+    for r_c, lo2, hi2, keep2, _ in pieces2:
+        c_idx, w_idx = np.nonzero(keep2)
+        th = lo2[c_idx, w_idx][:, None] + (hi2 - lo2)[c_idx, w_idx][:, None] * frac
+        owners.append(np.repeat(c_idx, frac.size))
+        xs.append((uc[c_idx, 0, None] + r_c[c_idx, None] * np.cos(th)).ravel())
+        ys.append((uc[c_idx, 1, None] + r_c[c_idx, None] * np.sin(th)).ravel())
+    radius = _enclosing_radii(
+        np.concatenate(xs), np.concatenate(ys), np.concatenate(owners), n_cand, region.length_scale_m
+    )
     return Predicted(radius, np.maximum(area, 0.0))
+
+
+def _enclosing_radii(
+    x: FloatArray, y: FloatArray, owner: NDArray[np.intp], count: int, scale: float
+) -> FloatArray:
+    """Radius of the minimum circle enclosing each candidate's points (0 for a candidate with none).
+
+    Most predicted regions are thin, and their circle rests on two points: the point ``a`` farthest
+    from the points' box centre and the point ``b`` farthest from ``a``. If the circle on ``ab`` as a
+    diameter holds every point, it is the smallest (any enclosing circle holds ``a`` and ``b``); that
+    test runs for all candidates at once, and only the others go through Welzl's algorithm.
+    """
+    radius = np.zeros(count)
+    if owner.size == 0:
+        return radius
+    present = np.unique(owner)
+    order = np.argsort(owner, kind="stable")  # group each candidate's points together
+    x, y, owner = x[order], y[order], owner[order]
+    first = np.searchsorted(owner, present)
+    mid_x = 0.5 * (np.minimum.reduceat(x, first) + np.maximum.reduceat(x, first))
+    mid_y = 0.5 * (np.minimum.reduceat(y, first) + np.maximum.reduceat(y, first))
+    slot = np.searchsorted(present, owner)
+    lx, ly = x - mid_x[slot], y - mid_y[slot]  # local coordinates: predicates at the region's size
+    a = _argmax_per_group(lx * lx + ly * ly, first, slot)
+    b = _argmax_per_group((lx - lx[a][slot]) ** 2 + (ly - ly[a][slot]) ** 2, first, slot)
+    cx, cy = 0.5 * (lx[a] + lx[b]), 0.5 * (ly[a] + ly[b])
+    half = 0.5 * np.hypot(lx[a] - lx[b], ly[a] - ly[b])
+    excess = np.hypot(lx - cx[slot], ly - cy[slot]) - half[slot]
+    tol = 1e-12 * scale
+    fits = np.maximum.reduceat(excess, first) <= tol
+    radius[present] = half
+    bounds = np.append(first, owner.size)
+    for g in np.flatnonzero(~fits):
+        lo, hi = bounds[g], bounds[g + 1]
+        far = lo + np.argsort(-(lx[lo:hi] ** 2 + ly[lo:hi] ** 2))  # far points first: a short Welzl
+        points = list(zip(lx[far].tolist(), ly[far].tolist(), strict=True))
+        radius[present[g]] = minimum_enclosing_circle(points, scale)[2]
+    return radius
+
+
+def _argmax_per_group(
+    values: FloatArray, first: NDArray[np.intp], slot: NDArray[np.intp]
+) -> NDArray[np.intp]:
+    """Index of the largest value within each group of consecutive entries starting at ``first``."""
+    best = np.maximum.reduceat(values, first)
+    hits = np.flatnonzero(values == best[slot])
+    return hits[np.searchsorted(slot[hits], np.arange(first.size))]
 
 
 def _arc_area(center: FloatArray, r: FloatArray, t0: FloatArray, t1: FloatArray) -> FloatArray:
