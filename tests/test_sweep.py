@@ -55,8 +55,8 @@ def _content(path):
 
 def test_episode_enumeration_keys_and_targets():
     config, spec = _tiny()
-    eps = episodes(config, spec)
-    assert len(eps) == 2 * 3 * 2
+    eps = list(episodes(config, spec))
+    assert len(eps) == 2 * 3 * 2 == spec.size
     assert len({e.key for e in eps}) == len(eps)
     targets = {e.scenario.target_m for e in eps}
     assert len(targets) == 2 and all(0 <= x <= 1000 and 0 <= y <= 1000 for x, y in targets)
@@ -76,7 +76,7 @@ def test_episode_enumeration_keys_and_targets():
         seeds=1,
         grid={"confidence": (0.9, 0.99), "samples_per_waypoint": (21,)},
     )
-    assert len(episodes(RunConfig(), grid)) == 2 * 2
+    assert len(list(episodes(RunConfig(), grid))) == 2 * 2 == grid.size
 
 
 @pytest.mark.parametrize(
@@ -93,7 +93,7 @@ def test_episode_enumeration_keys_and_targets():
 def test_bad_sweep_configs(table, fragment):
     with pytest.raises(ConfigError) as info:
         config, spec = load_sweep(table, "cfg", {})
-        episodes(config, spec)
+        list(episodes(config, spec))
     assert fragment in str(info.value) and "\n" not in str(info.value)
 
 
@@ -112,7 +112,7 @@ def test_results_do_not_depend_on_worker_count_and_resume_skips(tmp_path):
 
 def test_writing_an_episode_twice_adds_nothing(tmp_path):
     config, spec = _tiny()
-    result = run_episode(episodes(config, spec)[0])
+    result = run_episode(next(episodes(config, spec)))
     with Store(tmp_path / "s.db") as store:
         assert store.write(result, "test") is True
         assert store.write(result, "test") is False

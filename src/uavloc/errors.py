@@ -1,8 +1,10 @@
 """Typed exceptions with one-line messages a user can act on.
 
 Every error that bad input can cause is a subclass of :class:`UavlocError`, so the command line
-can turn it into one line on stderr and exit status 2, while programming errors still show a
-traceback.
+can turn it into one line on stderr. Each class carries the exit status the command line gives
+it: 2 for input the user can correct (a bad value, file or flag), 1 for a failure of the
+machine or of a file's state (a full disk, a read-only or damaged file). ``docs/limits.md``
+lists every exit status.
 """
 
 from __future__ import annotations
@@ -10,6 +12,9 @@ from __future__ import annotations
 
 class UavlocError(Exception):
     """Base class of all errors caused by input the user can fix."""
+
+    #: Exit status of the command line for this error.
+    exit_status: int = 2
 
 
 class ScenarioError(UavlocError, ValueError):
@@ -22,3 +27,30 @@ class InputError(UavlocError, ValueError):
 
 class ConfigError(UavlocError, ValueError):
     """A study, sweep or planner configuration is malformed."""
+
+
+class StorageError(UavlocError):
+    """A file could not be read or written because of its state or the machine's.
+
+    Disk full, permission denied, a read-only or immutable file, a damaged database. The message
+    names the file and says what was kept. Exit status 1: the input was fine.
+    """
+
+    exit_status = 1
+
+
+class IncompleteOutputError(UavlocError):
+    """Some outputs of a command could not be produced; the others were written.
+
+    Exit status 1 (an internal failure or one of the machine, not of the input). The message
+    names what is missing, why, and where the rest went.
+    """
+
+    exit_status = 1
+
+    def __init__(self, directory: object, written: list[str], failed: dict[str, str]) -> None:
+        self.directory, self.written, self.failed = directory, list(written), dict(failed)
+        missing = "; ".join(f"{names} ({why})" for names, why in failed.items())
+        super().__init__(
+            f"could not produce {missing}; the {len(written)} other file(s) are in {str(directory)!r}"
+        )

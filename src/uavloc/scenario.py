@@ -73,6 +73,31 @@ _SYMBOL_TO_FIELD = {
 }
 
 
+#: Limits of the scenario fields (``docs/limits.md``). They keep one mission's work and memory
+#: bounded and every derived number finite: a mission's cost grows with ``N`` (about a minute
+#: for the slowest planner at ``N = 200``), the range samples with ``M``, and the ML estimate's
+#: grid with the area times the number of annuli.
+MAX_WAYPOINTS = 200
+MAX_INITIAL_WAYPOINTS = 20
+MAX_SAMPLES = 100_000
+MAX_AREA_SIDE_M = 5_000.0
+#: Upper limits of the positive physical quantities, in their own units.
+MAX_VALUE: dict[str, float] = {
+    "altitude_m": 10_000.0,
+    "max_speed_mps": 1_000.0,
+    "flight_time_s": 3_600.0,
+    "transmit_power_w": 1e6,
+    "waveform_constant": 1e6,
+}
+#: Smallest positive value of those quantities: below it the noise model divides by ~0.
+MIN_POSITIVE = 1e-9
+#: Largest magnitude of the decibel fields: 10^(x/10) stays a normal float.
+MAX_ABS_DB = 300.0
+#: Largest range noise std at the far corner of the area, metres: beyond it an interval is
+#: meaningless and its squared radii lose every digit of the region's size.
+MAX_NOISE_STD_M = 1e5
+
+
 def _iter_or_empty(value: Any) -> tuple[Any, ...]:
     try:
         return tuple(value)
@@ -85,19 +110,25 @@ def _label(name: str) -> str:
     return f"{name} ({symbol})" if symbol and not symbol.startswith("the ") else name
 
 
+def _short(value: Any) -> str:
+    """``repr(value)``, cut to keep an error message on one short line."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _as_point(name: str, value: Any) -> Point:
     if isinstance(value, (str, bytes)) or any(
         isinstance(v, (bool, str, bytes)) for v in _iter_or_empty(value)
     ):
-        raise ScenarioError(f"{_label(name)} must be a pair of numbers [x, y] in metres, got {value!r}")
+        raise ScenarioError(f"{_label(name)} must be a pair of numbers [x, y] in metres, got {_short(value)}")
     try:
         x, y = (float(v) for v in value)
     except (TypeError, ValueError, OverflowError):
         raise ScenarioError(
-            f"{_label(name)} must be a pair of numbers [x, y] in metres, got {value!r}"
+            f"{_label(name)} must be a pair of numbers [x, y] in metres, got {_short(value)}"
         ) from None
     if not (math.isfinite(x) and math.isfinite(y)):
-        raise ScenarioError(f"{_label(name)} must be finite, got {value!r}")
+        raise ScenarioError(f"{_label(name)} must be finite, got {_short(value)}")
     return (x, y)
 
 
@@ -174,22 +205,37 @@ class Scenario:
         ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ScenarioError(f"{_label(name)} must be a number, got {value!r}")
-            if not math.isfinite(value):
-                raise ScenarioError(f"{_label(name)} must be finite, got {value!r}")
-            set_(self, name, float(value))
+                raise ScenarioError(f"{_label(name)} must be a number, got {_short(value)}")
+            try:
+                number = float(value)
+            except OverflowError:
+                raise ScenarioError(f"{_label(name)} = {_short(value)} is too large a number") from None
+            if not math.isfinite(number):
+                raise ScenarioError(f"{_label(name)} must be finite, got {_short(value)}")
+            set_(self, name, number)
         for name in ("num_waypoints", "samples_per_waypoint"):
             value = getattr(self, name)
             if isinstance(value, bool) or (
                 not isinstance(value, (int, np.integer))
                 and not (isinstance(value, float) and value.is_integer())
             ):
-                raise ScenarioError(f"{_label(name)} must be an integer, got {value!r}")
+                raise ScenarioError(f"{_label(name)} must be an integer, got {_short(value)}")
             set_(self, name, int(value))
         positive = ("altitude_m", "transmit_power_w", "waveform_constant", "max_speed_mps", "flight_time_s")
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ScenarioError(f"{_label(name)} = {getattr(self, name)!r} must be > 0")
+            if not MIN_POSITIVE <= getattr(self, name) <= MAX_VALUE[name]:
+                raise ScenarioError(
+                    f"{_label(name)} = {getattr(self, name)!r} is outside the supported range "
+                    f"[{MIN_POSITIVE:g}, {MAX_VALUE[name]:g}] (docs/limits.md)"
+                )
+        for name in ("power_gain_db", "noise_power_dbm"):
+            if abs(getattr(self, name)) > MAX_ABS_DB:
+                raise ScenarioError(
+                    f"{_label(name)} = {getattr(self, name)!r} is outside the supported range "
+                    f"[-{MAX_ABS_DB:g}, {MAX_ABS_DB:g}] dB (docs/limits.md)"
+                )
         if not 0.0 < self.confidence <= 1.0:
             raise ScenarioError(
                 f"{_label('confidence')} = {self.confidence!r} is outside the allowed range (0, 1]"
@@ -199,13 +245,30 @@ class Scenario:
                 f"{_label('samples_per_waypoint')} = {self.samples_per_waypoint} must be >= 2 "
                 "(the sample variance needs two samples)"
             )
+        if self.samples_per_waypoint > MAX_SAMPLES:
+            raise ScenarioError(
+                f"{_label('samples_per_waypoint')} = {self.samples_per_waypoint} is above the limit "
+                f"of {MAX_SAMPLES:,} samples per waypoint (docs/limits.md)"
+            )
         if self.num_waypoints < 0:
             raise ScenarioError(f"{_label('num_waypoints')} = {self.num_waypoints} must be >= 0")
+        if self.num_waypoints > MAX_WAYPOINTS:
+            raise ScenarioError(
+                f"{_label('num_waypoints')} = {self.num_waypoints} is above the limit of "
+                f"{MAX_WAYPOINTS} waypoints (docs/limits.md)"
+            )
         if self.coverage not in COVERAGE_MODES:
-            raise ScenarioError(f"coverage = {self.coverage!r} must be one of {', '.join(COVERAGE_MODES)}")
+            raise ScenarioError(
+                f"coverage = {_short(self.coverage)} must be one of {', '.join(COVERAGE_MODES)}"
+            )
         area = _as_point("area_m", self.area_m)
         if area[0] <= 0 or area[1] <= 0:
             raise ScenarioError(f"{_label('area_m')} = {list(area)} must have both sides > 0")
+        if max(area) > MAX_AREA_SIDE_M:
+            raise ScenarioError(
+                f"{_label('area_m')} = {list(area)} has a side above the limit of {MAX_AREA_SIDE_M:g} m "
+                "(docs/limits.md)"
+            )
         set_(self, "area_m", area)
         for name in ("target_m", "takeoff_m"):
             point = _as_point(name, getattr(self, name))
@@ -218,6 +281,11 @@ class Scenario:
         if not raw:
             raise ScenarioError(
                 "initial_waypoints_m must hold at least one waypoint (the last is the take-off point)"
+            )
+        if len(raw) > MAX_INITIAL_WAYPOINTS:
+            raise ScenarioError(
+                f"initial_waypoints_m holds {len(raw)} waypoints; the limit is {MAX_INITIAL_WAYPOINTS} "
+                "(docs/limits.md)"
             )
         initial = tuple(_as_point(f"initial_waypoints_m[{i}]", p) for i, p in enumerate(raw))
         for i, point in enumerate(initial):
@@ -235,6 +303,14 @@ class Scenario:
                     f"V_max * Delta_f = {self.step_m:g} m"
                 )
         set_(self, "initial_waypoints_m", initial)
+        far = math.hypot(*area) ** 2 + self.altitude_m**2  # squared slant range to the far corner
+        if not self.eta_per_m * far <= MAX_NOISE_STD_M:
+            raise ScenarioError(
+                f"the range noise eta d^2 at the far corner of the area is {self.eta_per_m * far:.3g} m, "
+                "above "
+                f"the limit of {MAX_NOISE_STD_M:g} m: raise transmit_power_w (P) or power_gain_db (beta), "
+                "lower noise_power_dbm or waveform_constant, or shrink area_m (docs/limits.md)"
+            )
 
     def _check_in_area(self, name: str, point: Point) -> None:
         lx, ly = self.area_m
@@ -288,7 +364,7 @@ class Scenario:
             stray = sorted(set(data) - {"scenario", "mission", "planners", "sweep"})
             if stray:
                 raise ScenarioError(
-                    f"{path}: {stray[0]!r} is outside the [scenario] table and not a known table"
+                    f"{path}: {_short(stray[0])} is outside the [scenario] table and not a known table"
                 )
             data = data["scenario"]
         try:
@@ -379,8 +455,11 @@ def t_critical(level: float, num_samples: int) -> float:
 
 def _unknown_keys_message(unknown: set[str]) -> str:
     parts = []
-    for key in sorted(unknown):
+    keys = sorted(unknown, key=str)
+    for key in keys[:3]:
         hint = _SYMBOL_TO_FIELD.get(key)
-        parts.append(f"{key!r} (did you mean {hint!r}?)" if hint else repr(key))
+        parts.append(f"{key!r} (did you mean {hint!r}?)" if hint else _short(key))
+    if len(keys) > 3:
+        parts.append(f"and {len(keys) - 3} more")
     valid = ", ".join(f.name for f in dataclasses.fields(Scenario))
     return f"unknown scenario key {', '.join(parts)}; valid keys: {valid}"

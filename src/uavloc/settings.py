@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import stat
 import tomllib
 import typing
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, BinaryIO, Literal
 
 from uavloc.errors import ConfigError, UavlocError
 
@@ -68,17 +70,89 @@ def check_fields(cls: type, values: Mapping[str, Any], where: str) -> None:
             raise ConfigError(f"{where}: {key} = {value!r} {why}")
 
 
-def read_text(path: str | Path, what: str = "file", error: type[UavlocError] = ConfigError) -> str:
-    """Read a UTF-8 text file, or raise ``error`` with one line saying what is wrong with it."""
-    path = Path(path)
+#: Largest file uavloc reads as input (a config, a scenario, a JSON request), bytes: far above any
+#: real one (Table I is 0.5 kB, a 10,000-annulus request about 1 MB), and small enough to parse.
+MAX_FILE_BYTES = 16 * 2**20
+
+_FILE_KINDS = (
+    (stat.S_ISFIFO, "a FIFO"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def os_reason(exc: OSError) -> str:
+    """The one-line reason of an OS error ("No space left on device"), without the path."""
+    return exc.strerror or str(exc).splitlines()[0] or type(exc).__name__
+
+
+def open_regular(path: str | Path, what: str = "file", error: type[UavlocError] = ConfigError) -> BinaryIO:
+    """Open a regular file for binary reading, or raise ``error`` with one line.
+
+    The file is opened without blocking, so a FIFO (which would wait for a writer) or a device
+    (which never ends) is refused at once instead of hanging or filling the memory.
+    """
+    text = os.fspath(path)
+    if "\0" in text:
+        raise error(f"{what} path {text!r} contains a NUL byte")
+    flags = (
+        os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_CLOEXEC", 0)
+    )
     try:
-        return path.read_text(encoding="utf-8")
+        fd = os.open(text, flags)
     except FileNotFoundError:
-        raise error(f"{what} {str(path)!r} does not exist") from None
+        raise error(f"{what} {text!r} does not exist") from None
     except IsADirectoryError:
-        raise error(f"{what} {str(path)!r} is a directory") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise error(f"cannot read {what} {str(path)!r}: {exc}") from None
+        raise error(f"{what} {text!r} is a directory") from None
+    except (OSError, ValueError) as exc:
+        reason = os_reason(exc) if isinstance(exc, OSError) else str(exc)
+        raise error(f"cannot read {what} {text!r}: {reason}") from None
+    try:
+        st = os.fstat(fd)
+        if stat.S_ISDIR(st.st_mode):
+            raise error(f"{what} {text!r} is a directory")
+        if not stat.S_ISREG(st.st_mode):
+            kind = next((name for test, name in _FILE_KINDS if test(st.st_mode)), "not a regular file")
+            raise error(f"{what} {text!r} is {kind}; give a regular file")
+        os.set_blocking(fd, True)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def read_bytes(
+    path: str | Path, what: str = "file", error: type[UavlocError] = ConfigError, limit: int = MAX_FILE_BYTES
+) -> bytes:
+    """Read a regular file of at most ``limit`` bytes, or raise ``error`` with one line."""
+    with open_regular(path, what, error) as fh:
+        size = os.fstat(fh.fileno()).st_size
+        if size > limit:
+            raise error(f"{what} {str(path)!r} is {size:,} bytes; the limit is {limit:,} (docs/limits.md)")
+        try:
+            data = fh.read(limit + 1)
+        except OSError as exc:
+            raise error(f"cannot read {what} {str(path)!r}: {os_reason(exc)}") from None
+    if len(data) > limit:  # it grew while being read
+        raise error(f"{what} {str(path)!r} is over the limit of {limit:,} bytes (docs/limits.md)")
+    return data
+
+
+def decode_utf8(data: bytes, what: str, error: type[UavlocError] = ConfigError) -> str:
+    """Decode UTF-8 bytes, or raise ``error`` saying where the first bad byte is."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise error(f"{what} is not UTF-8 text: bad byte 0x{data[exc.start]:02x} on line {line}") from None
+
+
+def read_text(
+    path: str | Path, what: str = "file", error: type[UavlocError] = ConfigError, limit: int = MAX_FILE_BYTES
+) -> str:
+    """Read a UTF-8 text file (a regular file of at most ``limit`` bytes), or raise ``error``."""
+    return decode_utf8(read_bytes(path, what, error, limit), f"{what} {str(path)!r}", error)
 
 
 def read_toml(
@@ -90,3 +164,7 @@ def read_toml(
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{what} {str(path)!r} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise error(f"{what} {str(path)!r} is not valid TOML: nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer with more digits than Python converts
+        raise error(f"{what} {str(path)!r} is not valid TOML: {str(exc).splitlines()[0]}") from None

@@ -4,10 +4,16 @@ Each function takes the per-waypoint rows of :func:`uavloc.experiments.reproduce
 (``seeds.csv`` column -> value) and returns numbers;
 :func:`claims_markdown` sets them beside the paper's words, for the relaxed radius (the paper's
 metric) and the exact radius.
+
+An empty region is a normal outcome of the model: every interval holds the true range only with
+probability ``alpha``, and intervals that miss may not intersect at all. An empty ``S_n`` has no
+radius (``R_exact`` is NaN in ``seeds.csv``); such waypoints are counted, left out of every
+median, and each statistic that leaves some out says over how many values it is.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -27,12 +33,51 @@ def _series(rows: Sequence[SeedRow], scheme: str, col: str) -> dict[int, dict[in
     return out
 
 
-def _q(values: Sequence[float]) -> str:
-    v = np.asarray([x for x in values if np.isfinite(x)], dtype=float)
+def _ok(x: float) -> bool:
+    """A usable radius or length: finite and positive."""
+    return math.isfinite(x) and x > 0
+
+
+def _q(values: Sequence[float], of: int | None = None, unit: str = "seeds") -> str:
+    """``median [q25, q75]`` of the finite values, with ``(k of n unit)`` when some are left out."""
+    v = np.asarray([x for x in values if math.isfinite(x)], dtype=float)
+    n = len(values) if of is None else of
     if v.size == 0:
-        return "n/a"
+        return f"n/a (0 of {n} {unit})"
     q25, q50, q75 = np.percentile(v, [25, 50, 75])
-    return f"{q50:.3g} [{q25:.3g}, {q75:.3g}]"
+    text = f"{q50:.3g} [{q25:.3g}, {q75:.3g}]"
+    return text if v.size >= n else f"{text} ({v.size} of {n} {unit})"
+
+
+def is_empty(row: SeedRow) -> bool:
+    """True if the row's region ``S_n`` is empty (its exact radius is undefined)."""
+    return math.isnan(float(row["R_exact"]))
+
+
+def empty_counts(rows: Sequence[SeedRow], scheme: str) -> dict[str, int]:
+    """How often one scheme's regions are empty or miss the target, counted per seed and per waypoint.
+
+    Returns ``seeds``, ``empty_some`` (seeds with an empty ``S_n`` at some waypoint),
+    ``empty_final`` (an empty ``S_N``), ``outside_final`` (the target outside ``S_N``),
+    ``empty_waypoints`` and ``waypoints`` (rows with an empty region, and all rows).
+    """
+    by_seed: dict[int, list[SeedRow]] = {}
+    for r in rows:
+        if r["scheme"] == scheme:
+            by_seed.setdefault(int(r["seed"]), []).append(r)
+    out = dict.fromkeys(
+        ("seeds", "empty_some", "empty_final", "outside_final", "empty_waypoints", "waypoints"), 0
+    )
+    for mine in by_seed.values():
+        last = max(mine, key=lambda r: int(r["n"]))
+        empties = sum(is_empty(r) for r in mine)
+        out["seeds"] += 1
+        out["empty_some"] += empties > 0
+        out["empty_final"] += is_empty(last)
+        out["outside_final"] += not bool(int(last["covered"]))
+        out["empty_waypoints"] += empties
+        out["waypoints"] += len(mine)
+    return out
 
 
 def straight_then_circle(
@@ -75,7 +120,7 @@ def straight_then_circle(
 
 
 def final_values(rows: Sequence[SeedRow], scheme: str, col: str) -> list[float]:
-    """The value of a column at the last waypoint, per seed."""
+    """The value of a column at the last waypoint, per seed (NaN where it is undefined)."""
     series = _series(rows, scheme, col)
     return [s[max(s)] for _, s in sorted(series.items())]
 
@@ -85,23 +130,29 @@ def stall_and_decay(
 ) -> dict[str, list[float]]:
     """Per seed: the ratio ``R_stall1 / R_stall0`` and the per-waypoint decay factor over ``fall``.
 
-    Seeds whose missions are too short for the windows are left out.
+    Seeds whose missions are too short for the windows, or whose region is empty (no radius) at
+    one of their ends, are left out of that measure.
     """
     series = _series(rows, scheme, col)
     out: dict[str, list[float]] = {"stall_ratio": [], "decay_per_wp": []}
     for s in series.values():
         if not all(n in s for n in (*stall, *fall)):
             continue
-        out["stall_ratio"].append(s[stall[1]] / s[stall[0]])
-        out["decay_per_wp"].append((s[fall[1]] / s[fall[0]]) ** (1.0 / (fall[1] - fall[0])))
+        if _ok(s[stall[0]]) and math.isfinite(s[stall[1]]):
+            out["stall_ratio"].append(s[stall[1]] / s[stall[0]])
+        if _ok(s[fall[0]]) and math.isfinite(s[fall[1]]):
+            out["decay_per_wp"].append((s[fall[1]] / s[fall[0]]) ** (1.0 / (fall[1] - fall[0])))
     return out
 
 
 def steepest_drop(rows: Sequence[SeedRow], scheme: str, col: str, width: int = 4) -> dict[str, list[float]]:
-    """Per seed: where the ``width``-waypoint window of fastest decay starts, and its factor per waypoint."""
+    """Per seed: where the ``width``-waypoint window of fastest decay starts, and its factor per waypoint.
+
+    Windows with an empty region at either end have no factor; a seed without any is left out.
+    """
     out: dict[str, list[float]] = {"start": [], "decay_per_wp": []}
     for s in _series(rows, scheme, col).values():
-        ns = [n for n in sorted(s) if n >= 0 and n + width in s]
+        ns = [n for n in sorted(s) if n >= 0 and n + width in s and _ok(s[n]) and math.isfinite(s[n + width])]
         factors = [(s[n + width] / s[n]) ** (1.0 / width) for n in ns]
         if not factors:
             continue
@@ -112,26 +163,68 @@ def steepest_drop(rows: Sequence[SeedRow], scheme: str, col: str, width: int = 4
 
 
 def error_vs_radius(rows: Sequence[SeedRow], scheme: str, n_from: int) -> dict[str, list[float]]:
-    """Per seed and waypoint ``n >= n_from``: the estimate error, and its ratio to both radii."""
+    """Per seed and waypoint ``n >= n_from``: the estimate error, and its ratio to both radii.
+
+    A ratio is left out where the radius is undefined (an empty region) or zero.
+    """
     out: dict[str, list[float]] = {"err": [], "err_over_relaxed": [], "err_over_exact": []}
     for r in rows:
         if r["scheme"] == scheme and r["n"] >= n_from:
-            out["err"].append(float(r["err"]))
-            out["err_over_relaxed"].append(float(r["err"]) / float(r["R_relaxed"]))
-            if np.isfinite(r["R_exact"]) and r["R_exact"] > 0:
-                out["err_over_exact"].append(float(r["err"]) / float(r["R_exact"]))
+            err = float(r["err"])
+            out["err"].append(err)
+            for key, col in (("err_over_relaxed", "R_relaxed"), ("err_over_exact", "R_exact")):
+                if _ok(float(r[col])):
+                    out[key].append(err / float(r[col]))
     return out
+
+
+def best_share(finals: dict[str, list[float]], schemes: Sequence[str], scheme: str) -> tuple[float, int, int]:
+    """How often ``scheme`` has the smallest final value among ``schemes``.
+
+    Returns ``(share, ranked, seeds)``: the share of the ``ranked`` seeds where every scheme's
+    value is defined (seeds with an empty final region are left out), out of ``seeds``.
+    """
+    mat = np.array([finals[s] for s in schemes], dtype=float)
+    defined = np.isfinite(mat).all(axis=0)
+    ranked = int(defined.sum())
+    if ranked == 0:
+        return math.nan, 0, mat.shape[1]
+    best = np.argmin(mat[:, defined], axis=0) == list(schemes).index(scheme)
+    return float(best.mean()), ranked, mat.shape[1]
+
+
+def _empty_section(rows: Sequence[SeedRow], schemes: Sequence[str]) -> list[str]:
+    lines = [
+        "## Empty regions and misses",
+        "",
+        "An empty region has no radius: its waypoints are left out of the medians below, and a cell "
+        "that leaves values out says over how many it is. A region can hold points and still miss the "
+        "target.",
+        "",
+        "| scheme | seeds | S_n empty at some waypoint | S_N empty at the end | target outside S_N | "
+        "empty waypoints |",
+        "|---|---|---|---|---|---|",
+    ]
+    for s in schemes:
+        c = empty_counts(rows, s)
+        lines.append(
+            f"| {s} | {c['seeds']} | {c['empty_some']} | {c['empty_final']} | {c['outside_final']} | "
+            f"{c['empty_waypoints']} of {c['waypoints']} |"
+        )
+    return [*lines, ""]
 
 
 def claims_markdown(rows: Sequence[SeedRow], scenario: Scenario, seeds: Sequence[int]) -> str:
     """The four claims of Sec. V against the measurements, as Markdown (medians and [q25, q75])."""
     schemes = list(dict.fromkeys(r["scheme"] for r in rows))
+    n_seeds = len(seeds)
     lines = [
-        f"# Sec. V claims over {len(seeds)} seeds ({seeds[0]}..{seeds[-1]})",
+        f"# Sec. V claims over {n_seeds} seeds ({seeds[0]}..{seeds[-1]})",
         "",
         "Medians with [25th, 75th percentile] over seeds. 'relaxed' is the paper's metric (the SDP "
         "bound (16)); 'exact' is the exact Chebyshev radius of the same region.",
         "",
+        *_empty_section(rows, schemes),
     ]
     if "baseline1" in schemes:
         st = straight_then_circle(rows, scenario)
@@ -140,13 +233,15 @@ def claims_markdown(rows: Sequence[SeedRow], scenario: Scenario, seeds: Sequence
             "",
             "| measure | value |",
             "|---|---|",
-            f"| waypoint where it first comes within half a step of the target | {_q(st['arrival'])} |",
+            "| waypoint where it first comes within half a step of the target | "
+            f"{_q(st['arrival'], n_seeds)} |",
             f"| largest distance from the straight take-off-to-target line before that (m) | "
-            f"{_q(st['deviation'])} |",
+            f"{_q(st['deviation'], n_seeds)} |",
             f"| mean step length after arriving (m; hovering = 0, circling = up to 120) | "
-            f"{_q(st['step_after'])} |",
-            f"| angle its waypoints sweep around the target after arriving (deg) | {_q(st['spread_deg'])} |",
-            f"| median distance of those waypoints from the target (m) | {_q(st['radius_after'])} |",
+            f"{_q(st['step_after'], n_seeds)} |",
+            f"| angle its waypoints sweep around the target after arriving (deg) | "
+            f"{_q(st['spread_deg'], n_seeds)} |",
+            f"| median distance of those waypoints from the target (m) | {_q(st['radius_after'], n_seeds)} |",
             "",
         ]
     lines += [
@@ -155,20 +250,32 @@ def claims_markdown(rows: Sequence[SeedRow], scenario: Scenario, seeds: Sequence
         "| scheme | final relaxed R (m) | final exact R (m) | final error (m) | target in S_N |",
         "|---|---|---|---|---|",
     ]
-    finals = {}
+    finals: dict[str, tuple[list[float], list[float]]] = {}
     for s in schemes:
         rel, ex, err = (final_values(rows, s, c) for c in ("R_relaxed", "R_exact", "err"))
         cov = final_values(rows, s, "covered")
         finals[s] = (rel, ex)
-        lines.append(f"| {s} | {_q(rel)} | {_q(ex)} | {_q(err)} | {np.mean(cov):.2f} |")
+        inside = int(sum(bool(c) for c in cov))
+        lines.append(
+            f"| {s} | {_q(rel, n_seeds)} | {_q(ex, n_seeds)} | {_q(err, n_seeds)} | "
+            f"{inside / len(cov):.2f} ({inside} of {len(cov)}) |"
+        )
     online = [s for s in ("alg1", "alg2", "baseline2") if s in schemes]
     if "alg1" in online and len(online) > 1:
         for label, k in (("relaxed", 0), ("exact", 1)):
-            mat = np.array([finals[s][k] for s in online])
-            best = np.mean(np.nanargmin(mat, axis=0) == online.index("alg1"))
+            share, ranked, total = best_share({s: finals[s][k] for s in online}, online, "alg1")
+            if ranked == 0:
+                lines.append(
+                    f"\nNo seed has a final {label} radius for every one of {', '.join(online)} (their final "
+                    "regions are empty), so they cannot be ranked on it."
+                )
+                continue
+            left = (
+                "" if ranked == total else f" ({total - ranked} of {total} left out: an empty final region)"
+            )
             lines.append(
                 f"\nAlgorithm 1 has the smallest final {label} radius among {', '.join(online)} "
-                f"in {best:.0%} of the seeds."
+                f"in {share:.0%} of the {ranked} seeds where each has one{left}."
             )
     lines.append(f"\nExpected coverage of S_N: alpha^K = {scenario.expected_coverage:.3f}.")
     if "alg2" in schemes and "alg1" in schemes:
@@ -183,8 +290,9 @@ def claims_markdown(rows: Sequence[SeedRow], scenario: Scenario, seeds: Sequence
             for label, col in (("relaxed", "R_relaxed"), ("exact", "R_exact")):
                 m = stall_and_decay(rows, s, col, (0, 4), fall)
                 lines.append(
-                    f"| {s} (decay over n = {fall[0]}..{fall[1]}) | {label} | {_q(m['stall_ratio'])} | "
-                    f"{_q(m['decay_per_wp'])} |"
+                    f"| {s} (decay over n = {fall[0]}..{fall[1]}) | {label} | "
+                    f"{_q(m['stall_ratio'], n_seeds)} | "
+                    f"{_q(m['decay_per_wp'], n_seeds)} |"
                 )
         lines.append("\nA decay factor below 1 means the radius shrinks; smaller is faster.")
         lines += [
@@ -197,7 +305,9 @@ def claims_markdown(rows: Sequence[SeedRow], scenario: Scenario, seeds: Sequence
         for s in schemes:
             for label, col in (("relaxed", "R_relaxed"), ("exact", "R_exact")):
                 m = steepest_drop(rows, s, col)
-                lines.append(f"| {s} | {label} | {_q(m['start'])} | {_q(m['decay_per_wp'])} |")
+                lines.append(
+                    f"| {s} | {label} | {_q(m['start'], n_seeds)} | {_q(m['decay_per_wp'], n_seeds)} |"
+                )
     lines += [
         "",
         "## 4. |p_proj - p_s| is far below the worst-case error and negligible after ~7 waypoints",
@@ -207,5 +317,10 @@ def claims_markdown(rows: Sequence[SeedRow], scenario: Scenario, seeds: Sequence
     ]
     for s in schemes:
         m = error_vs_radius(rows, s, 7)
-        lines.append(f"| {s} | {_q(m['err'])} | {_q(m['err_over_relaxed'])} | {_q(m['err_over_exact'])} |")
+        n_rows = len(m["err"])
+        lines.append(
+            f"| {s} | {_q(m['err'], n_rows, 'waypoints')} | "
+            f"{_q(m['err_over_relaxed'], n_rows, 'waypoints')} | "
+            f"{_q(m['err_over_exact'], n_rows, 'waypoints')} |"
+        )
     return "\n".join(lines) + "\n"

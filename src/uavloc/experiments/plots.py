@@ -201,10 +201,14 @@ def errors_figure(results: Sequence[MissionResult], path: Path) -> Path:
     return path
 
 
-def seeds_figure(n: np.ndarray, stats: dict[str, dict[str, np.ndarray]], path: Path, seeds: int) -> Path:
+def seeds_figure(
+    n: np.ndarray, stats: dict[str, dict[str, np.ndarray]], path: Path, seeds: int, note: str = ""
+) -> Path:
     """Medians and interquartile bands over seeds of the relaxed radius, exact radius and error.
 
-    ``stats[scheme][quantity]`` has shape (3, len(n)): 25th percentile, median, 75th percentile.
+    ``stats[scheme][quantity]`` has shape (3, len(n)): 25th percentile, median, 75th percentile
+    (NaN where no seed has a value). ``note`` (e.g. how many regions were empty) is shown under
+    the panels.
     """
     titles = {
         "R_relaxed": "relaxed radius (paper's metric)",
@@ -224,19 +228,24 @@ def seeds_figure(n: np.ndarray, stats: dict[str, dict[str, np.ndarray]], path: P
         ax.set_ylabel("metres (log scale)")
         ax.grid(alpha=0.3, which="both")
     axes[0].legend(fontsize=8)
-    fig.tight_layout()
+    if note:
+        fig.text(0.5, 0.005, note, ha="center", va="bottom", fontsize=9)
+        fig.tight_layout(rect=(0, 0.04, 1, 1))
+    else:
+        fig.tight_layout()
     fig.savefig(path, dpi=130)
     return path
 
 
-def report_figures(out: Path, groups, labels, stat_table, coverage_rows, finals) -> list[str]:
+def report_figures(out: Path, groups, labels, stat_table, coverage_of, finals) -> list[str]:
     """The study report's figures; returns their file names.
 
     ``stat_table[(planner, family, metric)][n]`` holds summaries with ``median``, ``ci_low`` and
-    ``ci_high``; ``coverage_rows`` are ``coverage.csv`` rows; ``finals[(planner, family)][metric]``
-    the final values per episode.
+    ``ci_high`` (NaN where no episode has a value, e.g. every region empty); ``labels[(planner,
+    family)]`` the group's label; ``coverage_of[(planner, family)]`` its ``coverage.csv`` rows;
+    ``finals[(planner, family)][metric]`` the final values per episode.
     """
-    name = lambda p, f: f"{style(p)[0]} ({labels[f]})" if labels[f] else style(p)[0]  # noqa: E731
+    name = lambda g: f"{style(g[0])[0]} ({labels[g]})" if labels[g] else style(g[0])[0]  # noqa: E731
     files = []
     fig, axes = _subplots(1, 3, figsize=(17, 5), sharex=True)
     for ax, metric, title in zip(
@@ -252,8 +261,9 @@ def report_figures(out: Path, groups, labels, stat_table, coverage_rows, finals)
             lo = np.array([per[k].ci_low for k in n])
             hi = np.array([per[k].ci_high for k in n])
             _, color, marker = style(p)
-            ax.semilogy(n, np.maximum(med, 1e-3), color=color, marker=marker, ms=4, label=name(p, f))
+            ax.plot(n, np.maximum(med, 1e-3), color=color, marker=marker, ms=4, label=name((p, f)))
             ax.fill_between(n, np.maximum(lo, 1e-3), np.maximum(hi, 1e-3), color=color, alpha=0.18)
+        ax.set_yscale("log", nonpositive="mask")
         ax.set_title(f"{title}: median, 95% bootstrap interval", fontsize=10)
         ax.set_xlabel("waypoint n")
         ax.set_ylabel("metres (log scale)")
@@ -272,14 +282,15 @@ def report_figures(out: Path, groups, labels, stat_table, coverage_rows, finals)
         strict=True,
     ):
         data = [np.asarray([v for v in finals[g][metric] if np.isfinite(v)]) for g in groups]
-        ax.boxplot([np.maximum(d, 1e-3) for d in data], showfliers=True)
+        # A group without a single finite value (every final region empty) gets an empty box.
+        ax.boxplot([np.maximum(d, 1e-3) if d.size else [np.nan] for d in data], showfliers=True)
         ax.set_xticks(
             range(1, len(groups) + 1),
-            [f"{p}\n{labels[f]}" if labels[f] else p for p, f in groups],
+            [f"{p}\n{labels[(p, f)]}" if labels[(p, f)] else p for p, f in groups],
             rotation=30,
             fontsize=8,
         )
-        ax.set_yscale("log")
+        ax.set_yscale("log", nonpositive="mask")
         ax.set_title(title)
         ax.set_ylabel("metres (log scale)")
         ax.grid(alpha=0.3, which="both", axis="y")
@@ -289,12 +300,12 @@ def report_figures(out: Path, groups, labels, stat_table, coverage_rows, finals)
 
     fig, ax = _subplots(figsize=(8, 5))
     for p, f in groups:
-        rows = [r for r in coverage_rows if r[0] == p and r[1] == labels[f]]
+        rows = coverage_of[(p, f)]
         n = np.array([r[2] for r in rows])
         _, color, marker = style(p)
-        ax.plot(n, [r[4] for r in rows], color=color, marker=marker, ms=4, label=name(p, f))
+        ax.plot(n, [r[4] for r in rows], color=color, marker=marker, ms=4, label=name((p, f)))
         ax.fill_between(n, [r[5] for r in rows], [r[6] for r in rows], color=color, alpha=0.12)
-    first = [r for r in coverage_rows if r[0] == groups[0][0] and r[1] == labels[groups[0][1]]]
+    first = coverage_of[groups[0]]
     ax.plot([r[2] for r in first], [r[7] for r in first], "k--", lw=2, label=r"expected level$^K$")
     ax.set_xlabel("waypoint n")
     ax.set_ylabel(r"fraction of episodes with $p_s \in S_n$")

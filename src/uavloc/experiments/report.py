@@ -11,6 +11,10 @@ waypoint ``n``:
   ``K = N_init + n`` intervals so far;
 * the waypoints needed to reach a given accuracy, and the planning time per waypoint.
 
+Episodes of different root seeds or settings are never pooled: a row is one planner, one scenario
+family, one root seed and one set of settings. Empty regions and targets outside the region are
+counted per row; an empty region has no radius and is left out of the radius statistics.
+
 Files: ``report.md``, ``episodes.csv`` (one row per episode, sorted by planner, target and seed;
 columns ``planner,seed,target_x,target_y,final_err,final_R_relaxed,final_R_exact,covered``),
 ``waypoint_stats.csv``, ``coverage.csv``, ``accuracy.csv``, and the figures ``fig_errors.png``,
@@ -23,7 +27,7 @@ import csv
 import json
 import math
 from collections import defaultdict
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -90,20 +94,48 @@ def wilson(successes: int, trials: int) -> tuple[float, float]:
     return float(ci.low), float(ci.high)
 
 
-def _family(params: dict[str, Any]) -> str:
-    """A label of the scenario apart from its target."""
-    return json.dumps({k: v for k, v in params.items() if k != "target_m"}, sort_keys=True)
+def _family(episode: dict[str, Any]) -> str:
+    """What an episode's statistics may be pooled over: everything but its target and seed.
 
-
-def _family_labels(families: Sequence[str]) -> dict[str, str]:
-    """Short labels: only the parameters that differ between families ('' if there is one)."""
-    if len(families) <= 1:
-        return {f: "" for f in families}
-    decoded = {f: json.loads(f) for f in families}
-    keys = sorted(
-        {k for d in decoded.values() for k in d if len({json.dumps(x.get(k)) for x in decoded.values()}) > 1}
+    The scenario apart from its target, the root seed and the planner's and mission's settings:
+    episodes of runs with another root seed or other settings land in other rows, never pooled.
+    """
+    params = {k: v for k, v in episode["params"].items() if k != "target_m"}
+    return json.dumps(
+        {"scenario": params, "root_seed": episode["root_seed"], "settings": episode.get("settings") or {}},
+        sort_keys=True,
     )
-    return {f: ", ".join(f"{k}={decoded[f][k]}" for k in keys) for f in families}
+
+
+def _flat(family: str) -> dict[str, Any]:
+    d = json.loads(family)
+    out = {k: v for k, v in d["scenario"].items()}
+    out["root_seed"] = d["root_seed"]
+    for part in ("mission", "planner"):
+        for k, v in (d["settings"].get(part) or {}).items():
+            out[f"{part}.{k}"] = v
+    return out
+
+
+def _family_labels(groups: Sequence[tuple[str, str]]) -> dict[tuple[str, str], str]:
+    """Short labels of (planner, family) groups: only what differs ('' if nothing does).
+
+    Scenario fields and the root seed are compared over all groups (so planners flown on the
+    same scenarios share labels); settings over the groups of the same planner.
+    """
+    flat = {g: _flat(g[1]) for g in groups}
+
+    def differing(keys_of: Sequence[tuple[str, str]], wanted: Callable[[str], bool]) -> list[str]:
+        keys = sorted({k for g in keys_of for k in flat[g] if wanted(k)})
+        return [k for k in keys if len({json.dumps(flat[g].get(k), sort_keys=True) for g in keys_of}) > 1]
+
+    shared = differing(groups, lambda k: not k.startswith(("mission.", "planner.")))
+    labels = {}
+    for g in groups:
+        mine = [h for h in groups if h[0] == g[0]]
+        own = differing(mine, lambda k: k.startswith(("mission.", "planner.")))
+        labels[g] = ", ".join(f"{k.removeprefix('planner.')}={flat[g].get(k)}" for k in (*shared, *own))
+    return labels
 
 
 OUTPUTS = (
@@ -117,87 +149,142 @@ OUTPUTS = (
     "fig_coverage.png",
 )
 
+#: Waypoint columns the report reads, after ``(episode, planner)``.
+_WAYPOINT_READ = ("n", *METRICS, "covered", "solve_ms", "empty")
+
 
 def build_report(db: Path, out: Path, accuracy_m: float = 1.0, seed: int = 0) -> dict[str, Any]:
-    """Compute every statistic of the study in ``db`` and write the report into ``out`` (all at once)."""
+    """Compute every statistic of the study in ``db`` and write the report into ``out`` (all at once).
+
+    The database is read in one transaction, so a sweep writing it meanwhile cannot make the
+    episodes and their waypoints disagree. If one output cannot be produced, the others are
+    still written and :class:`~uavloc.errors.IncompleteOutputError` says which is missing.
+    """
     from uavloc.experiments.outdir import output_dir
 
-    with Store(db, readonly=True) as store:
+    with Store(db, readonly=True) as store, store.snapshot():
         eps = store.episodes()
-        wrows = store.waypoint_rows(("n", *METRICS, "covered", "solve_ms"))
+        wrows = store.waypoint_rows(_WAYPOINT_READ)
     if not eps:
         from uavloc.errors import InputError
 
         raise InputError(f"{db} holds no finished episodes")
-    with output_dir(out, OUTPUTS) as work:
-        info = _write_report(db, work, eps, wrows, accuracy_m, seed)
+    with output_dir(out, OUTPUTS) as outputs:
+        info = _write_report(db, outputs, eps, wrows, accuracy_m, seed)
     return info
 
 
+@dataclass
+class _Group:
+    """The episodes of one planner and family, and their counts of empty regions and misses."""
+
+    episodes: int = 0
+    fallbacks: int = 0
+    empty_some: int = 0
+    empty_final: int = 0
+    outside_final: int = 0
+    empty_waypoints: int = 0
+    waypoints: int = 0
+
+
 def _write_report(
-    db: Path, out: Path, eps: list[dict[str, Any]], wrows: list[tuple[Any, ...]], accuracy_m: float, seed: int
+    db: Path,
+    outputs: Any,
+    eps: list[dict[str, Any]],
+    wrows: list[tuple[Any, ...]],
+    accuracy_m: float,
+    seed: int,
 ) -> dict[str, Any]:
     from uavloc.experiments.plots import report_figures
 
     rng = np.random.default_rng(seed)
-    fam_of = {e["id"]: _family(e["params"]) for e in eps}
-    labels = _family_labels(sorted(set(fam_of.values())))
+    fam_of = {e["id"]: _family(e) for e in eps}
+    groups_all = sorted({(e["planner"], fam_of[e["id"]]) for e in eps})
+    labels = _family_labels(groups_all)
     params_of_family = {fam_of[e["id"]]: e["params"] for e in eps}
 
-    # episodes.csv: the contract's columns, sorted by planner, target, seed
-    with (out / "episodes.csv").open("w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(CSV_COLUMNS)
-        for e in sorted(eps, key=lambda e: (e["planner"], e["target_x"], e["target_y"], e["seed"])):
-            w.writerow([_cell(e[c]) for c in CSV_COLUMNS])
+    outputs.make(["episodes.csv"], lambda d: _episodes_csv(eps, d / "episodes.csv"))
 
-    # Gather per (planner, family, n)
+    # Gather per (planner, family, n); waypoints of episodes outside the snapshot cannot occur
+    # (one read transaction), but are skipped rather than trusted if they ever do.
     col = {name: i + 3 for i, name in enumerate(METRICS)}
-    i_cov, i_ms = 3 + len(METRICS), 4 + len(METRICS)
+    i_cov, i_ms, i_empty = 3 + len(METRICS), 4 + len(METRICS), 5 + len(METRICS)
     values: dict[tuple[str, str, int], dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
     per_episode: dict[int, list[tuple[Any, ...]]] = defaultdict(list)
     for row in wrows:
         episode, planner, n = row[0], row[1], int(row[2])
+        if episode not in fam_of:
+            continue
         key = (planner, fam_of[episode], n)
         for m in METRICS:
             values[key][m].append(math.nan if row[col[m]] is None else float(row[col[m]]))
         values[key]["covered"].append(float(row[i_cov]))
         values[key]["solve_ms"].append(float(row[i_ms]))
         per_episode[episode].append(row)
+    counts: dict[tuple[str, str], _Group] = defaultdict(_Group)
+    for e in eps:
+        g = counts[(e["planner"], fam_of[e["id"]])]
+        rows = per_episode[e["id"]]
+        empties = sum(bool(r[i_empty]) for r in rows)
+        g.episodes += 1
+        g.fallbacks += int(e["fallbacks"])
+        g.empty_some += empties > 0
+        g.empty_final += e["final_R_exact"] is None
+        g.outside_final += not bool(e["covered"])
+        g.empty_waypoints += empties
+        g.waypoints += len(rows)
     groups = sorted({(p, f) for p, f, _ in values})
 
     stat_rows = []
     stat_table: dict[tuple[str, str, str], dict[int, Summary]] = defaultdict(dict)
     coverage_rows = []
+    coverage_of: dict[tuple[str, str], list[list[Any]]] = defaultdict(list)
     for planner, fam in groups:
         ns = sorted(n for p, f, n in values if (p, f) == (planner, fam))
         sc = Scenario.from_dict(params_of_family[fam])
+        label = labels[(planner, fam)]
         for n in ns:
             bucket = values[(planner, fam, n)]
             for m in METRICS:
                 s = summarize(bucket[m], rng)
                 stat_table[(planner, fam, m)][n] = s
                 stat_rows.append(
-                    [planner, labels[fam], n, m, s.count, s.median, s.mean, s.q25, s.q75, s.ci_low, s.ci_high]
+                    [planner, label, n, m, s.count, s.median, s.mean, s.q25, s.q75, s.ci_low, s.ci_high]
                 )
             cov = bucket["covered"]
             k = int(sum(cov))
             low, high = wilson(k, len(cov))
             expected = sc.interval_level ** (n + sc.num_initial)
-            coverage_rows.append([planner, labels[fam], n, len(cov), k / len(cov), low, high, expected])
-    with (out / "waypoint_stats.csv").open("w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(
-            ["planner", "family", "n", "metric", "count", "median", "mean", "q25", "q75", "ci_low", "ci_high"]
-        )
-        w.writerows(stat_rows)
-    with (out / "coverage.csv").open("w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(["planner", "family", "n", "episodes", "coverage", "ci_low", "ci_high", "expected"])
-        w.writerows(coverage_rows)
+            row = [planner, label, n, len(cov), k / len(cov), low, high, expected]
+            coverage_rows.append(row)
+            coverage_of[(planner, fam)].append(row)
+
+    def write_csv(name: str, header: Sequence[str], rows: Sequence[Sequence[Any]]) -> None:
+        with (outputs.dir / name).open("w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(header)
+            w.writerows(rows)
+
+    stat_header = [
+        "planner",
+        "family",
+        "n",
+        "metric",
+        "count",
+        "median",
+        "mean",
+        "q25",
+        "q75",
+        "ci_low",
+        "ci_high",
+    ]
+    outputs.make(["waypoint_stats.csv"], lambda _d: write_csv("waypoint_stats.csv", stat_header, stat_rows))
+    cov_header = ["planner", "family", "n", "episodes", "coverage", "ci_low", "ci_high", "expected"]
+    outputs.make(["coverage.csv"], lambda _d: write_csv("coverage.csv", cov_header, coverage_rows))
 
     # Waypoints needed to reach the accuracy, per episode and metric
     acc_rows = []
+    acc_of: dict[tuple[str, str, str], list[Any]] = {}
     needed: dict[tuple[str, str, str], list[float]] = defaultdict(list)
     for e in eps:
         rows = sorted(per_episode[e["id"]], key=lambda r: r[2])
@@ -212,13 +299,19 @@ def _write_report(
         arr = np.asarray(v)
         reached = np.isfinite(arr)
         med = float(np.median(arr)) if reached.mean() >= 0.5 else math.inf
-        acc_rows.append([planner, labels[fam], m, accuracy_m, len(arr), float(reached.mean()), med])
-    with (out / "accuracy.csv").open("w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(
-            ["planner", "family", "metric", "accuracy_m", "episodes", "fraction_reached", "median_waypoints"]
-        )
-        w.writerows(acc_rows)
+        row = [planner, labels[(planner, fam)], m, accuracy_m, len(arr), float(reached.mean()), med]
+        acc_rows.append(row)
+        acc_of[(planner, fam, m)] = row
+    acc_header = [
+        "planner",
+        "family",
+        "metric",
+        "accuracy_m",
+        "episodes",
+        "fraction_reached",
+        "median_waypoints",
+    ]
+    outputs.make(["accuracy.csv"], lambda _d: write_csv("accuracy.csv", acc_header, acc_rows))
 
     # Planning time per waypoint (n >= 1)
     timing = {}
@@ -234,10 +327,31 @@ def _write_report(
     for planner, fam in groups:
         last = max(n for p, f, n in values if (p, f) == (planner, fam))
         finals[(planner, fam)] = values[(planner, fam, last)]
-    figures = report_figures(out, groups, labels, stat_table, coverage_rows, finals)
-    md = _markdown(db, eps, groups, labels, stat_table, coverage_rows, acc_rows, timing, accuracy_m, figures)
-    (out / "report.md").write_text(md, encoding="utf-8")
-    return {"episodes": len(eps), "groups": len(groups), "files": sorted(p.name for p in out.iterdir())}
+    figures = outputs.make(
+        ["fig_errors.png", "fig_final_boxplots.png", "fig_coverage.png"],
+        lambda d: report_figures(d, groups, labels, stat_table, coverage_of, finals),
+        "the figures",
+    )
+    md = _markdown(
+        db, eps, groups, labels, stat_table, coverage_of, acc_of, timing, accuracy_m, figures or [], counts
+    )
+    outputs.make(["report.md"], lambda d: (d / "report.md").write_text(md, encoding="utf-8"))
+    return {
+        "episodes": len(eps),
+        "groups": len(groups),
+        "files": sorted(p.name for p in outputs.dir.iterdir()),
+        "empty_final": sum(g.empty_final for g in counts.values()),
+        "outside_final": sum(g.outside_final for g in counts.values()),
+    }
+
+
+def _episodes_csv(eps: list[dict[str, Any]], path: Path) -> None:
+    """``episodes.csv``: the contract's columns, sorted by planner, target, seed."""
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(CSV_COLUMNS)
+        for e in sorted(eps, key=lambda e: (e["planner"], e["target_x"], e["target_y"], e["seed"])):
+            w.writerow([_cell(e[c]) for c in CSV_COLUMNS])
 
 
 def _cell(value: Any) -> Any:
@@ -254,19 +368,37 @@ def _fmt(x: float) -> str:
 
 
 def _markdown(
-    db, eps, groups, labels, stat_table, coverage_rows, acc_rows, timing, accuracy_m, figures
+    db, eps, groups, labels, stat_table, coverage_of, acc_of, timing, accuracy_m, figures, counts
 ) -> str:
-    name = lambda p, f: f"{p} ({labels[f]})" if labels[f] else p  # noqa: E731
-    counts: dict[tuple[str, str], int] = defaultdict(int)
-    fallbacks: dict[tuple[str, str], int] = defaultdict(int)
-    for e in eps:
-        counts[(e["planner"], _family(e["params"]))] += 1
-        fallbacks[(e["planner"], _family(e["params"]))] += int(e["fallbacks"])
+    name = lambda p, f: f"{p} ({labels[(p, f)]})" if labels[(p, f)] else p  # noqa: E731
+    seeds = sorted({e["root_seed"] for e in eps})
     lines = [
         f"# Study report: `{db}`",
         "",
         f"{len(eps)} episodes. Medians with [25th, 75th percentile] and the 95% bootstrap interval of the "
         "median (percentile method, 2,000 resamples). Errors are true errors against the simulated target.",
+        "",
+        "Each row is one planner on one scenario family with one root seed and one set of settings; episodes "
+        "that differ in any of these are never pooled, and the label in brackets says what differs. "
+        f"Root seeds in the study: {', '.join(str(s) for s in seeds)}.",
+        "",
+        "## Empty regions and misses",
+        "",
+        "An empty region (intervals that do not intersect) has no radius: it is left out of the radius "
+        "statistics, which then say over how many episodes they are. A region can also hold points and "
+        "miss the target.",
+        "",
+        "| planner | episodes | S_n empty at some waypoint | S_N empty at the end | target outside S_N | "
+        "empty waypoints |",
+        "|---|---|---|---|---|---|",
+    ]
+    for p, f in groups:
+        c = counts[(p, f)]
+        lines.append(
+            f"| {name(p, f)} | {c.episodes} | {c.empty_some} | {c.empty_final} | {c.outside_final} | "
+            f"{c.empty_waypoints} of {c.waypoints} |"
+        )
+    lines += [
         "",
         "## Final waypoint",
         "",
@@ -274,31 +406,37 @@ def _markdown(
         "exact-centre error (m) | fallback waypoints |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
+
+    def over(s: Summary, total: int) -> str:
+        return "" if s.count >= total else f" (over {s.count})"
+
     for p, f in groups:
         last = max(stat_table[(p, f, "err")])
+        total = counts[(p, f)].episodes
         e, rx, rr = (stat_table[(p, f, m)][last] for m in ("err", "R_exact", "R_relaxed"))
         ml, ec = stat_table[(p, f, "err_ml")][last], stat_table[(p, f, "err_exact")][last]
         lines.append(
-            f"| {name(p, f)} | {counts[(p, f)]} | {_fmt(e.median)} [{_fmt(e.q25)}, {_fmt(e.q75)}] | "
-            f"[{_fmt(e.ci_low)}, {_fmt(e.ci_high)}] | {_fmt(rx.median)} [{_fmt(rx.q25)}, {_fmt(rx.q75)}] | "
-            f"{_fmt(rr.median)} [{_fmt(rr.q25)}, {_fmt(rr.q75)}] | {_fmt(ml.median)} | {_fmt(ec.median)} | "
-            f"{fallbacks[(p, f)]} |"
+            f"| {name(p, f)} | {total} | {_fmt(e.median)} [{_fmt(e.q25)}, {_fmt(e.q75)}]{over(e, total)} | "
+            f"[{_fmt(e.ci_low)}, {_fmt(e.ci_high)}] | {_fmt(rx.median)} [{_fmt(rx.q25)}, {_fmt(rx.q75)}]"
+            f"{over(rx, total)} | {_fmt(rr.median)} [{_fmt(rr.q25)}, {_fmt(rr.q75)}]{over(rr, total)} | "
+            f"{_fmt(ml.median)}{over(ml, total)} | {_fmt(ec.median)}{over(ec, total)} | "
+            f"{counts[(p, f)].fallbacks} |"
         )
     lines += [
         "",
         f"## Waypoints needed to reach {accuracy_m:g} m",
         "",
         "Median first waypoint n >= 1 at which the quantity is at most the accuracy ('never' if fewer than "
-        "half the episodes reach it), and the fraction of episodes that reach it.",
+        "half the episodes reach it), and the fraction of episodes that reach it. An empty region never "
+        "reaches it.",
         "",
         "| planner | error of p_proj | exact R | relaxed R |",
         "|---|---|---|---|",
     ]
-    acc = {(r[0], r[1], r[2]): r for r in acc_rows}
     for p, f in groups:
         cells = []
         for m in ("err", "R_exact", "R_relaxed"):
-            r = acc[(p, labels[f], m)]
+            r = acc_of[(p, f, m)]
             cells.append(f"{_fmt(r[6])} ({r[5]:.0%})")
         lines.append(f"| {name(p, f)} | {' | '.join(cells)} |")
     lines += [
@@ -311,12 +449,14 @@ def _markdown(
         "| planner | n | coverage | 95% CI | expected |",
         "|---|---|---|---|---|",
     ]
-    for r in coverage_rows:
-        if r[2] in (0, max(c[2] for c in coverage_rows if c[0] == r[0] and c[1] == r[1])):
-            lines.append(
-                f"| {name(r[0], next(f for p, f in groups if labels[f] == r[1]))} | {r[2]} | {r[4]:.3f} | "
-                f"[{r[5]:.3f}, {r[6]:.3f}] | {r[7]:.3f} |"
-            )
+    for p, f in groups:
+        rows = coverage_of[(p, f)]
+        last = max(r[2] for r in rows)
+        for r in rows:
+            if r[2] in (0, last):
+                lines.append(
+                    f"| {name(p, f)} | {r[2]} | {r[4]:.3f} | [{r[5]:.3f}, {r[6]:.3f}] | {r[7]:.3f} |"
+                )
     lines += [
         "",
         "## Planning time per waypoint",
@@ -328,5 +468,5 @@ def _markdown(
         med, p95 = timing[(p, f)]
         lines.append(f"| {name(p, f)} | {_fmt(med)} | {_fmt(p95)} |")
     lines += ["", "Baseline 1 plans offline: its whole plan is charged to waypoint 1.", "", "## Figures", ""]
-    lines += [f"![{fig}]({fig})" for fig in figures]
+    lines += [f"![{fig}]({fig})" for fig in figures] or ["(the figures could not be drawn)"]
     return "\n".join(lines) + "\n"

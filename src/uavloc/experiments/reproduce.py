@@ -14,7 +14,9 @@ same standardized noise at every waypoint index. Written into the output directo
 With ``seeds > 1`` the schemes also fly seeds ``seed .. seed + seeds - 1`` on worker processes.
 ``seeds.csv`` then holds one row per scheme, seed and waypoint, ``fig5_seeds.png`` shows medians
 and interquartile bands, and ``claims.md`` sets each claim of Sec. V against the measurements.
-``summary.json`` gains the medians and quartiles of the final values.
+``summary.json`` gains the medians and quartiles of the final values, with how many seeds each is
+over and how many final regions are empty or miss the target. Empty regions are a normal
+outcome; every statistic counts them and leaves them out where a radius is undefined.
 """
 
 from __future__ import annotations
@@ -30,14 +32,18 @@ from typing import Any
 
 import numpy as np
 
-from uavloc.experiments.claims import SeedRow, claims_markdown
+from uavloc.errors import ConfigError
+from uavloc.experiments.claims import SeedRow, claims_markdown, is_empty
 from uavloc.experiments.columns import SEEDS_CSV, WAYPOINT_COLUMNS, WAYPOINTS_CSV, names
 from uavloc.experiments.config import RunConfig
-from uavloc.experiments.outdir import output_dir
-from uavloc.experiments.parallel import imap_unordered
+from uavloc.experiments.outdir import Outputs, output_dir
+from uavloc.experiments.parallel import imap_unordered, worker_count
 from uavloc.mission import MissionResult, WaypointRecord, fly
 
 SCHEMES: tuple[str, ...] = ("baseline1", "alg1", "alg2", "baseline2")
+#: Most seeds of one reproduction (docs/limits.md): all their rows are held in memory for the
+#: statistics (about 0.1 MB per seed for the four schemes).
+MAX_SEEDS = 1_000
 CSV_COLUMNS: tuple[str, ...] = names(WAYPOINT_COLUMNS, WAYPOINTS_CSV)
 SEED_COLUMNS: tuple[str, ...] = names(WAYPOINT_COLUMNS, SEEDS_CSV)
 OUTPUTS: tuple[str, ...] = (
@@ -118,9 +124,8 @@ def run_seeds(
     Returns one row (``SEED_COLUMNS`` -> value) per scheme, seed and waypoint, sorted in that order.
     """
     rows: list[SeedRow] = []
-    for part in imap_unordered(
-        _fly_task, [_Task(config, s, seed) for s in schemes for seed in seeds], workers
-    ):
+    tasks = [_Task(config, s, seed) for s in schemes for seed in seeds]
+    for part in imap_unordered(_fly_task, tasks, worker_count(workers, len(tasks))):
         rows += part
         if on_done:
             on_done()
@@ -129,7 +134,10 @@ def run_seeds(
 
 
 def seed_statistics(rows: Sequence[SeedRow], schemes: Sequence[str]) -> tuple[np.ndarray, dict]:
-    """Quartiles over seeds, per scheme, quantity and waypoint index."""
+    """Quartiles over seeds, per scheme, quantity and waypoint index (NaN where no seed has a value).
+
+    Waypoints whose region is empty (no radius) are left out of the radius quartiles.
+    """
     n_values = np.array(sorted({r["n"] for r in rows}))
     stats: dict[str, dict[str, np.ndarray]] = {}
     for scheme in schemes:
@@ -146,6 +154,33 @@ def seed_statistics(rows: Sequence[SeedRow], schemes: Sequence[str]) -> tuple[np
     return n_values, stats
 
 
+def final_statistics(rows: Sequence[SeedRow], schemes: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """Per scheme: quartiles of the final values over seeds, with how many seeds each is over.
+
+    Seeds whose final region is empty have no final radius: ``count`` says how many seeds have
+    a value (the quartiles are null when none has), ``empty`` how many final regions are empty,
+    and ``outside`` how many final regions miss the target.
+    """
+    last_n = max(r["n"] for r in rows)
+    out: dict[str, dict[str, Any]] = {}
+    for scheme in schemes:
+        finals = [r for r in rows if r["scheme"] == scheme and r["n"] == last_n]
+        entry: dict[str, Any] = {}
+        for key in ("R_relaxed", "R_exact", "err"):
+            vals = np.array([r[key] for r in finals], dtype=float)
+            vals = vals[np.isfinite(vals)]
+            quartiles = np.percentile(vals, [25, 50, 75]).round(4).tolist() if vals.size else [None] * 3
+            entry[key] = {
+                **dict(zip(("q25", "median", "q75"), quartiles, strict=True)),
+                "count": int(vals.size),
+            }
+        entry["coverage"] = float(np.mean([bool(r["covered"]) for r in finals]))
+        entry["empty"] = int(sum(is_empty(r) for r in finals))
+        entry["outside"] = int(sum(not bool(r["covered"]) for r in finals))
+        out[scheme] = entry
+    return out
+
+
 def reproduce(
     config: RunConfig,
     out_dir: Path,
@@ -157,26 +192,29 @@ def reproduce(
 ) -> dict[str, Any]:
     """Run the reproduction and write its files into ``out_dir``; return the summary written.
 
-    The files appear all at once when the run succeeds (see :mod:`uavloc.experiments.outdir`):
-    an interrupted or failed run leaves ``out_dir`` as it was.
+    The files appear all at once when the run ends (see :mod:`uavloc.experiments.outdir`): an
+    interrupted run leaves ``out_dir`` as it was. If one output cannot be produced, the others
+    are still written and :class:`~uavloc.errors.IncompleteOutputError` says which is missing.
 
     ``progress(k)`` is called as work completes: once per waypoint flown for the single seed, then
     once per extra (scheme, seed) mission.
     """
-    with output_dir(out_dir, OUTPUTS) as work:
-        return _write_reproduction(config, work, seed, seeds, workers, schemes, progress)
+    if seeds > MAX_SEEDS:
+        raise ConfigError(f"--seeds {seeds:,} is above the limit of {MAX_SEEDS:,} (docs/limits.md)")
+    with output_dir(out_dir, OUTPUTS) as outputs:
+        return _write_reproduction(config, outputs, seed, seeds, workers, schemes, progress)
 
 
 def _write_reproduction(
     config: RunConfig,
-    out_dir: Path,
+    outputs: Outputs,
     seed: int,
     seeds: int,
     workers: int,
     schemes: Sequence[str],
     progress: Callable[[int], None] | None,
 ) -> dict[str, Any]:
-    """The body of :func:`reproduce`, writing into a directory of its own."""
+    """The body of :func:`reproduce`: each output made on its own, so one failure loses no other."""
     from uavloc import __version__
     from uavloc.experiments.plots import errors_figure, region_figure, seeds_figure, trajectories_figure
 
@@ -193,11 +231,13 @@ def _write_reproduction(
                 on_waypoint=(lambda _rec: progress(1)) if progress else None,
             )
         )
-    write_waypoints_csv(results, out_dir / "waypoints.csv")
     main = next((r for r in results if r.scheme == "alg1"), results[0])
-    region_figure(main, out_dir / "fig2_region.png")
-    trajectories_figure(results, out_dir / "fig3_trajectories.png")
-    errors_figure(results, out_dir / "fig4_errors.png")
+    outputs.make(["waypoints.csv"], lambda d: write_waypoints_csv(results, d / "waypoints.csv"))
+    outputs.make(["fig2_region.png"], lambda d: region_figure(main, d / "fig2_region.png"))
+    outputs.make(
+        ["fig3_trajectories.png"], lambda d: trajectories_figure(results, d / "fig3_trajectories.png")
+    )
+    outputs.make(["fig4_errors.png"], lambda d: errors_figure(results, d / "fig4_errors.png"))
     summary: dict[str, Any] = {
         "uavloc_version": __version__,
         "seed": seed,
@@ -206,31 +246,47 @@ def _write_reproduction(
     }
     if seeds > 1:
         seed_list = list(range(seed, seed + seeds))
-        rows = run_seeds(config, schemes, seed_list, workers, (lambda: progress(1)) if progress else None)
-        with (out_dir / "seeds.csv").open("w", newline="", encoding="utf-8") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(SEED_COLUMNS)
-            writer.writerows([[_cell(row[c]) for c in SEED_COLUMNS] for row in rows])
-        n_values, stats = seed_statistics(rows, schemes)
-        seeds_figure(n_values, stats, out_dir / "fig5_seeds.png", seeds)
-        last: dict[str, dict[str, Any]] = {s: {} for s in schemes}
-        for scheme in schemes:
-            finals = [r for r in rows if r["scheme"] == scheme and r["n"] == n_values[-1]]
-            for key in ("R_relaxed", "R_exact", "err"):
-                vals = np.array([r[key] for r in finals], dtype=float)
-                vals = vals[np.isfinite(vals)]
-                last[scheme][key] = dict(
-                    zip(
-                        ("q25", "median", "q75"),
-                        np.percentile(vals, [25, 50, 75]).round(4).tolist(),
-                        strict=True,
-                    )
-                )
-            last[scheme]["coverage"] = float(np.mean([r["covered"] for r in finals]))
-        summary["seeds"] = {"first": seed, "count": seeds, "final": last}
-        (out_dir / "claims.md").write_text(
-            claims_markdown(rows, config.scenario, seed_list), encoding="utf-8"
+        seed_files = ("seeds.csv", "fig5_seeds.png", "claims.md")
+        rows = outputs.make(
+            seed_files,
+            lambda _d: run_seeds(
+                config, schemes, seed_list, workers, (lambda: progress(1)) if progress else None
+            ),
         )
+        if rows is not None:
+            outputs.make(["seeds.csv"], lambda d: _write_seeds_csv(rows, d / "seeds.csv"))
+
+            def figure(d: Path) -> None:
+                n_values, stats = seed_statistics(rows, schemes)
+                empty = sum(is_empty(r) for r in rows)
+                note = (
+                    f"{empty} of {len(rows)} waypoint regions empty, left out of the radii" if empty else ""
+                )
+                seeds_figure(n_values, stats, d / "fig5_seeds.png", seeds, note)
+
+            outputs.make(["fig5_seeds.png"], figure)
+            outputs.make(
+                ["claims.md"],
+                lambda d: (d / "claims.md").write_text(
+                    claims_markdown(rows, config.scenario, seed_list), encoding="utf-8"
+                ),
+            )
+            final = outputs.make(
+                [], lambda _d: final_statistics(rows, schemes), "the seed statistics of summary.json"
+            )
+            summary["seeds"] = {"first": seed, "count": seeds, "final": final}
+    if outputs.failed:
+        summary["not_produced"] = dict(outputs.failed)
     summary["wall_s"] = round(time.perf_counter() - t0, 2)
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    outputs.make(
+        ["summary.json"],
+        lambda d: (d / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8"),
+    )
     return summary
+
+
+def _write_seeds_csv(rows: Sequence[SeedRow], path: Path) -> None:
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(SEED_COLUMNS)
+        writer.writerows([[_cell(row[c]) for c in SEED_COLUMNS] for row in rows])

@@ -19,30 +19,53 @@ the digest of its settings, the root seed and its seed. Its random streams are s
 workers nor on their order. The planner is deliberately left out of the stream: all planners of
 a scenario and seed see the same standardized measurement noise, a paired comparison. Finished
 episodes are skipped when the same sweep runs again, so an interrupted sweep resumes.
+
+**Bounded work.** The episodes are enumerated as a stream, never as a list: random targets are
+drawn in blocks, finished seeds are looked up in blocks, and tasks are handed to the workers a
+few at a time. So memory does not grow with the size of the sweep; the limits below bound
+its length (``docs/limits.md``).
+
+**Concurrent sweeps.** Each episode is claimed in the database (a committed claim naming the
+process) before it is flown, so two sweeps on one database fly disjoint episodes; claims of a
+process that died are taken over.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import hashlib
-import itertools
 import json
 import math
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from uavloc.errors import ConfigError, ScenarioError
+from uavloc.errors import ConfigError, ScenarioError, StorageError
 from uavloc.experiments.config import RunConfig, parse_config
-from uavloc.experiments.parallel import imap_unordered
-from uavloc.experiments.store import WAYPOINT_FIELDS, EpisodeKey, EpisodeResult, Store
+from uavloc.experiments.parallel import imap_unordered, worker_count
+from uavloc.experiments.store import WAYPOINT_FIELDS, EpisodeKey, EpisodeResult, Owner, Store
 from uavloc.mission import MissionSettings, fly
 from uavloc.planners import BUILTIN_PLANNERS, make_planner, planner_class
 from uavloc.runtime import single_threaded_blas
-from uavloc.scenario import Scenario
+from uavloc.scenario import Point, Scenario
+
+#: Limits of a sweep (docs/limits.md): random or listed targets, seeds per scenario and planner,
+#: scenarios of the grid, and episodes in all. A sweep streams its episodes, so these bound its
+#: length, not its memory.
+MAX_TARGETS = 100_000
+MAX_SEEDS = 100_000
+MAX_GRID_SCENARIOS = 10_000
+MAX_EPISODES = 10_000_000
+
+#: Random targets are drawn, and finished seeds looked up, this many at a time.
+_BLOCK = 4096
+
+
+def _canonical(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, default=repr)
 
 
 @dataclass(frozen=True)
@@ -70,14 +93,32 @@ class SweepSpec:
     grid: dict[str, tuple[Any, ...]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        for name in self.planners:
-            planner_class(name)  # a one-line ConfigError for an unknown planner or a broken plugin
         if not self.planners:
             raise ConfigError("a sweep needs at least one planner")
-        if isinstance(self.targets, int) and self.targets < 1:
-            raise ConfigError(f"targets = {self.targets} must be >= 1 (or a list of [x, y] points)")
+        for name in self.planners:
+            planner_class(name)  # a one-line ConfigError for an unknown planner or a broken plugin
+        twice = sorted({p for p in self.planners if self.planners.count(p) > 1})
+        if twice:
+            raise ConfigError(f"planners lists {twice[0]!r} more than once")
+        if isinstance(self.targets, int):
+            if not 1 <= self.targets <= MAX_TARGETS:
+                raise ConfigError(
+                    f"targets = {self.targets} must be >= 1 (or a list of [x, y] points)"
+                    if self.targets < 1
+                    else f"targets = {self.targets:,} is above the limit of {MAX_TARGETS:,} (docs/limits.md)"
+                )
+        else:
+            if len(self.targets) > MAX_TARGETS:
+                raise ConfigError(
+                    f"targets lists {len(self.targets):,} points; the limit is {MAX_TARGETS:,} "
+                    "(docs/limits.md)"
+                )
+            if len(set(self.targets)) < len(self.targets):
+                raise ConfigError("targets lists the same [x, y] point more than once")
         if self.seeds < 1:
             raise ConfigError(f"seeds = {self.seeds} must be >= 1")
+        if self.seeds > MAX_SEEDS:
+            raise ConfigError(f"seeds = {self.seeds:,} is above the limit of {MAX_SEEDS:,} (docs/limits.md)")
         if not 0 <= self.seed < 2**63:
             raise ConfigError(f"seed = {self.seed} must be in [0, 2^63)")
         fields = {f.name for f in dataclasses.fields(Scenario)} - {"target_m"}
@@ -88,11 +129,50 @@ class SweepSpec:
                 )
             if not values:
                 raise ConfigError(f"[sweep.grid] {axis} needs at least one value")
+            if len({_canonical(v) for v in values}) < len(values):
+                raise ConfigError(f"[sweep.grid] {axis} lists a value more than once")
+        if self.scenario_count > MAX_GRID_SCENARIOS:
+            raise ConfigError(
+                f"[sweep.grid] makes {self.scenario_count:,} scenarios; the limit is {MAX_GRID_SCENARIOS:,} "
+                "(docs/limits.md)"
+            )
+        if self.size > MAX_EPISODES:
+            raise ConfigError(
+                f"the sweep has {self.size:,} episodes; the limit is {MAX_EPISODES:,} (docs/limits.md): "
+                "split it into several sweeps on one database"
+            )
+
+    @property
+    def scenario_count(self) -> int:
+        """Scenarios of the grid (before the targets)."""
+        return math.prod(len(v) for v in self.grid.values())
+
+    @property
+    def target_count(self) -> int:
+        """Targets per grid scenario."""
+        return self.targets if isinstance(self.targets, int) else len(self.targets)
+
+    @property
+    def size(self) -> int:
+        """Episodes in the sweep: scenarios x targets x planners x seeds."""
+        return self.scenario_count * self.target_count * len(self.planners) * self.seeds
+
+
+def config_digest(planner: str, settings: dict[str, Any], mission: MissionSettings) -> str:
+    """Digest of a planner's and the mission's settings (part of an episode's key)."""
+    blob = json.dumps(
+        {"planner": planner, "settings": settings, "mission": dataclasses.asdict(mission)}, sort_keys=True
+    )
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
 @dataclass(frozen=True)
 class Episode:
-    """One mission to fly: a scenario, a planner with its settings, and the seeds."""
+    """One mission to fly: a scenario, a planner with its settings, and the seeds.
+
+    The digests are computed once per scenario and planner by the enumeration (or here, if not
+    given).
+    """
 
     scenario: Scenario
     planner: str
@@ -100,28 +180,31 @@ class Episode:
     mission: MissionSettings
     root_seed: int
     seed: int
+    scenario_digest: str = ""
+    config_digest: str = ""
 
-    @property
-    def config_digest(self) -> str:
-        """Digest of the planner's and the mission's settings."""
-        blob = json.dumps(
-            {"planner": self.planner, "settings": self.settings, "mission": dataclasses.asdict(self.mission)},
-            sort_keys=True,
-        )
-        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+    def __post_init__(self) -> None:
+        if not self.scenario_digest:
+            object.__setattr__(self, "scenario_digest", self.scenario.digest())
+        if not self.config_digest:
+            object.__setattr__(
+                self, "config_digest", config_digest(self.planner, self.settings, self.mission)
+            )
 
     @property
     def key(self) -> EpisodeKey:
         """``(scenario digest, planner, config digest, root seed, seed)``."""
-        return (self.scenario.digest(), self.planner, self.config_digest, self.root_seed, self.seed)
+        return (self.scenario_digest, self.planner, self.config_digest, self.root_seed, self.seed)
 
     def seed_sequence(self) -> np.random.SeedSequence:
         """The episode's random root: from the root seed, the scenario and the seed (not the planner)."""
-        return np.random.SeedSequence([self.root_seed, int(self.scenario.digest(), 16), self.seed])
+        return np.random.SeedSequence([self.root_seed, int(self.scenario_digest, 16), self.seed])
 
 
 def parse_spec(table: dict[str, Any]) -> SweepSpec:
     """Build a :class:`SweepSpec` from a decoded ``[sweep]`` table."""
+    if not isinstance(table, dict):
+        raise ConfigError("[sweep] must be a table")
     known = {"planners", "targets", "seeds", "seed", "grid"}
     unknown = sorted(set(table) - known)
     if unknown:
@@ -130,7 +213,7 @@ def parse_spec(table: dict[str, Any]) -> SweepSpec:
     if "planners" in table:
         names = table["planners"]
         if not isinstance(names, list) or not all(isinstance(p, str) for p in names):
-            raise ConfigError(f"[sweep] planners must be a list of planner names, got {names!r}")
+            raise ConfigError(f"[sweep] planners must be a list of planner names, got {_short(names)}")
         kwargs["planners"] = tuple(names)
     if "targets" in table:
         t = table["targets"]
@@ -149,17 +232,25 @@ def parse_spec(table: dict[str, Any]) -> SweepSpec:
             )
             if not ok:
                 raise ConfigError("[sweep] targets must be a count or a non-empty list of [x, y] points")
-            kwargs["targets"] = tuple((float(x), float(y)) for x, y in t)
+            try:
+                kwargs["targets"] = tuple((float(x), float(y)) for x, y in t)
+            except OverflowError:
+                raise ConfigError("[sweep] targets holds a number too large for a coordinate") from None
     for key in ("seeds", "seed"):
         if key in table:
             if not isinstance(table[key], int) or isinstance(table[key], bool):
-                raise ConfigError(f"[sweep] {key} must be an integer, got {table[key]!r}")
+                raise ConfigError(f"[sweep] {key} must be an integer, got {_short(table[key])}")
             kwargs[key] = table[key]
     grid = table.get("grid", {})
     if not isinstance(grid, dict):
         raise ConfigError("[sweep.grid] must be a table of scenario field = [values]")
     kwargs["grid"] = {k: tuple(v) if isinstance(v, list) else (v,) for k, v in grid.items()}
     return SweepSpec(**kwargs)
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def load_sweep(data: dict[str, Any], source: str, overrides: dict[str, Any]) -> tuple[RunConfig, SweepSpec]:
@@ -172,34 +263,126 @@ def load_sweep(data: dict[str, Any], source: str, overrides: dict[str, Any]) -> 
         raise ConfigError(f"{source}: {exc}") from None
 
 
-def episodes(config: RunConfig, spec: SweepSpec) -> list[Episode]:
-    """Enumerate the sweep's episodes in a fixed order (grid, target, planner, seed)."""
+def grid_scenarios(config: RunConfig, spec: SweepSpec) -> list[Scenario]:
+    """The grid's scenarios (with the base scenario's target), each validated; and the listed targets.
+
+    Raises :class:`ConfigError` for a scenario of the grid that is invalid, or a listed target
+    outside the area of some scenario, before anything runs.
+    """
+    import itertools
+
     base = config.scenario
     axes = list(spec.grid.items())
-    out: list[Episode] = []
-    for combo in itertools.product(*(values for _, values in axes)) if axes else [()]:
+    out = []
+    for combo in itertools.product(*(values for _, values in axes)):
         changes = {name: value for (name, _), value in zip(axes, combo, strict=True)}
         try:
-            scenario = base.replace(**changes)
-        except ScenarioError as exc:
+            out.append(base.replace(**changes))
+        except (ScenarioError, TypeError) as exc:
             raise ConfigError(f"[sweep.grid] {exc}") from None
-        if isinstance(spec.targets, int):
-            rng = np.random.default_rng(np.random.SeedSequence([spec.seed, int(scenario.digest(), 16)]))
-            targets = [
-                tuple(v) for v in rng.uniform(0.0, 1.0, (spec.targets, 2)) * np.asarray(scenario.area_m)
-            ]
-        else:
-            targets = list(spec.targets)
-        for target in targets:
+    if not isinstance(spec.targets, int):
+        points = np.asarray(spec.targets, dtype=float)
+        for scenario in out:
+            lx, ly = scenario.area_m
+            bad = np.flatnonzero(
+                ~(np.isfinite(points).all(axis=1))
+                | (points[:, 0] < 0)
+                | (points[:, 0] > lx)
+                | (points[:, 1] < 0)
+                | (points[:, 1] > ly)
+            )
+            if bad.size:
+                try:
+                    scenario.replace(target_m=tuple(points[bad[0]]))
+                except ScenarioError as exc:
+                    raise ConfigError(f"[sweep] targets: {exc}") from None
+    return out
+
+
+def _targets(scenario: Scenario, spec: SweepSpec) -> Iterator[Point]:
+    """The targets of one grid scenario: listed, or drawn from the root seed in blocks.
+
+    Drawing in blocks gives the same numbers as one draw of them all (a Generator fills arrays
+    from one stream in order), so a sweep's targets do not depend on the block size.
+    """
+    if not isinstance(spec.targets, int):
+        yield from spec.targets
+        return
+    rng = np.random.default_rng(np.random.SeedSequence([spec.seed, int(scenario.digest(), 16)]))
+    area = np.asarray(scenario.area_m)
+    left = spec.targets
+    while left:
+        block = min(left, _BLOCK)
+        for row in rng.uniform(0.0, 1.0, (block, 2)) * area:
+            yield (float(row[0]), float(row[1]))
+        left -= block
+
+
+@dataclass(frozen=True)
+class _Block:
+    """Consecutive seeds of one scenario (with its target) and planner."""
+
+    scenario: Scenario
+    digest: str
+    planner: str
+    settings: dict[str, Any]
+    config_digest: str
+    seeds: range
+
+    def episodes(self, mission: MissionSettings, root_seed: int, skip: set[int]) -> Iterator[Episode]:
+        for seed in self.seeds:
+            if seed not in skip:
+                yield Episode(
+                    self.scenario,
+                    self.planner,
+                    self.settings,
+                    mission,
+                    root_seed,
+                    seed,
+                    self.digest,
+                    self.config_digest,
+                )
+
+
+def _blocks(config: RunConfig, spec: SweepSpec, scenarios: list[Scenario]) -> Iterator[_Block]:
+    digests = {p: config_digest(p, config.planner_settings.get(p, {}), config.mission) for p in spec.planners}
+    for base in scenarios:
+        for target in _targets(base, spec):
             try:
-                sc = scenario.replace(target_m=tuple(float(v) for v in target))
+                scenario = base.replace(target_m=target)
             except ScenarioError as exc:
                 raise ConfigError(f"[sweep] targets: {exc}") from None
+            digest = scenario.digest()
             for planner in spec.planners:
-                settings = config.planner_settings.get(planner, {})
-                for seed in range(spec.seeds):
-                    out.append(Episode(sc, planner, settings, config.mission, spec.seed, seed))
-    return out
+                for lo in range(0, spec.seeds, _BLOCK):
+                    yield _Block(
+                        scenario,
+                        digest,
+                        planner,
+                        config.planner_settings.get(planner, {}),
+                        digests[planner],
+                        range(lo, min(lo + _BLOCK, spec.seeds)),
+                    )
+
+
+def episodes(config: RunConfig, spec: SweepSpec) -> Iterator[Episode]:
+    """The sweep's episodes, streamed in a fixed order (grid, target, planner, seed).
+
+    Validates the grid first (:func:`grid_scenarios`), so a bad scenario fails before the first
+    episode.
+    """
+    scenarios = grid_scenarios(config, spec)
+    for block in _blocks(config, spec, scenarios):
+        yield from block.episodes(config.mission, spec.seed, set())
+
+
+def count_finished(store: Store, config: RunConfig, spec: SweepSpec) -> int:
+    """How many of the sweep's episodes ``store`` holds (streamed: memory does not grow with the sweep)."""
+    scenarios = grid_scenarios(config, spec)
+    return sum(
+        len(store.finished_seeds(b.digest, b.planner, b.config_digest, spec.seed, b.seeds))
+        for b in _blocks(config, spec, scenarios)
+    )
 
 
 @dataclass(frozen=True)
@@ -245,41 +428,14 @@ def run_episode(episode: Episode) -> EpisodeResult:
     )
 
 
-# --------------------------------------------------------------------------- executors
-def _local(tasks: Sequence[Episode], workers: int) -> Iterator[EpisodeResult | EpisodeFailure]:
-    """Run tasks here (1 worker) or on spawned worker processes, yielding as they finish."""
-    return imap_unordered(run_episode_safely, tasks, workers)
-
-
-def connect(address: str) -> Any:
-    """Connect to a dask.distributed scheduler, or raise a one-line :class:`ConfigError`."""
-    try:
-        from distributed import Client
-    except ImportError:  # pragma: no cover - dask is a dev/optional dependency
-        raise ConfigError("--scheduler needs dask.distributed: pip install 'uavloc[distributed]'") from None
-    try:
-        return Client(address, timeout="5s")
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise ConfigError(f"cannot reach the dask scheduler at {address}: {exc}".splitlines()[0]) from None
-
-
-def _dask(tasks: Sequence[Episode], client: Any) -> Iterator[EpisodeResult | EpisodeFailure]:
-    """Run tasks on a dask.distributed cluster, yielding as they finish."""
-    from distributed import as_completed
-
-    futures: list[Any] = []
-    try:
-        futures = client.map(run_episode_safely, list(tasks), pure=False)
-        for fut in as_completed(futures):
-            yield fut.result()
-    finally:
-        client.cancel(futures)
-        client.close()
-
-
 @dataclass
 class SweepReport:
-    """What a sweep run did."""
+    """What a sweep run did.
+
+    ``skipped`` episodes were already stored; ``taken`` ones were being flown by another sweep
+    on the same database (claimed by a live process), so this run left them to it; ``written``
+    ones this run flew and stored; ``duplicates`` it flew but found stored by then.
+    """
 
     total: int
     skipped: int
@@ -288,6 +444,9 @@ class SweepReport:
     wall_s: float
     interrupted: bool = False
     failures: list[EpisodeFailure] = field(default_factory=list)
+    taken: int = 0
+    workers: int = 1
+    to_fly: int = 0
 
 
 def run_sweep(
@@ -300,41 +459,98 @@ def run_sweep(
 ) -> SweepReport:
     """Run the sweep's unfinished episodes and store each as it finishes.
 
-    ``progress(done, total)`` is called after each stored episode (``total`` counts only the
-    episodes this run has to fly). Ctrl-C stops the run: finished episodes are kept, and the
-    returned report says ``interrupted``.
+    ``progress(done, total)`` is called as episodes are stored or found taken (``total`` counts
+    the episodes this run had to fly when it started). Ctrl-C stops the run: finished episodes
+    are kept, and the returned report says ``interrupted``. ``workers`` (0: all cores) is capped
+    at the cores and at the episodes to fly. A database that cannot be written (disk full,
+    read-only) raises :class:`~uavloc.errors.StorageError` after keeping what was stored.
     """
     from uavloc import __version__
+    from uavloc.experiments import cluster
 
     t0 = time.perf_counter()
-    all_eps = episodes(config, spec)
-    client = connect(scheduler) if scheduler else None  # fail before touching the store
-    done = store.finished_keys()
-    todo = [e for e in all_eps if e.key not in done]
-    run = store.start_run(
-        __version__,
-        {**config.to_dict(), "sweep": _spec_dict(spec), "workers": workers, "scheduler": scheduler},
-    )
+    scenarios = grid_scenarios(config, spec)
+    client = cluster.connect(scheduler) if scheduler else None  # fail before touching the store
+    try:
+        to_fly = spec.size - count_finished(store, config, spec)
+        n_workers = cluster.threads(client) if client is not None else worker_count(workers, to_fly)
+        run = store.start_run(
+            __version__,
+            {**config.to_dict(), "sweep": _spec_dict(spec), "workers": n_workers, "scheduler": scheduler},
+        )
+    except BaseException:
+        if client is not None:
+            client.close()
+        raise
+    owner = Owner.this_process(run)
     report = SweepReport(
-        total=len(all_eps), skipped=len(all_eps) - len(todo), written=0, duplicates=0, wall_s=0.0
+        total=spec.size, skipped=0, written=0, duplicates=0, wall_s=0.0, workers=n_workers, to_fly=to_fly
     )
-    stream = _dask(todo, client) if client is not None else _local(todo, workers)
+    late = [0]  # episodes found finished or taken at claim time: they count as done for the progress
+    in_flight = 2 * n_workers
+
+    def tell() -> None:
+        if progress:
+            done = report.written + report.duplicates + len(report.failures) + late[0]
+            progress(min(done, to_fly), to_fly)
+
+    def claimed(batch: list[Episode]) -> Iterator[Episode]:
+        got, finished, taken = store.claim([e.key for e in batch], owner)
+        report.skipped += finished
+        report.taken += taken
+        late[0] += finished + taken
+        if finished or taken:
+            tell()
+        mine = set(got)
+        yield from (e for e in batch if e.key in mine)
+
+    def tasks() -> Iterator[Episode]:
+        batch: list[Episode] = []
+        for block in _blocks(config, spec, scenarios):
+            done = store.finished_seeds(
+                block.digest, block.planner, block.config_digest, spec.seed, block.seeds
+            )
+            report.skipped += len(done)
+            for episode in block.episodes(config.mission, spec.seed, done):
+                batch.append(episode)
+                if len(batch) >= in_flight:
+                    yield from claimed(batch)
+                    batch = []
+        if batch:
+            yield from claimed(batch)
+
+    if client is not None:
+        stream = cluster.map_on_cluster(
+            run_episode_safely, tasks(), client, lambda e: e.key, EpisodeFailure, in_flight
+        )
+    else:
+        stream = imap_unordered(run_episode_safely, tasks(), n_workers, in_flight)
+    failure: StorageError | None = None
     try:
         for result in stream:
             if isinstance(result, EpisodeFailure):
                 report.failures.append(result)
+                store.release(owner, [result.key])  # a re-run retries it
             elif store.write(result, __version__):
                 report.written += 1
             else:
                 report.duplicates += 1
-            if progress:
-                progress(report.written + report.duplicates + len(report.failures), len(todo))
+            tell()
     except KeyboardInterrupt:
         report.interrupted = True
+    except StorageError as exc:
+        failure = exc
     finally:
         stream.close()
         report.wall_s = time.perf_counter() - t0
-        store.finish_run(run, report.wall_s, report.written, report.interrupted)
+        try:
+            store.release(owner)
+            store.finish_run(run, report.wall_s, report.written, report.interrupted)
+        except StorageError:
+            if failure is None and not report.interrupted:
+                raise
+    if failure is not None:
+        raise StorageError(f"{failure}; this run stored {report.written} episode(s) before it") from None
     return report
 
 

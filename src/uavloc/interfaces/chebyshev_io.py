@@ -49,6 +49,10 @@ def _reject_constant(name: str) -> float:
 #: radii stay exact in float64 arithmetic.
 MAX_ABS_M = 1e9
 
+#: Most annuli in one request: the exact circle's work grows as K^2 (about 2 s for 1,000
+#: annuli of one tight region, 8 s for 2,000; docs/limits.md).
+MAX_ANNULI = 5_000
+
 
 def parse_json(text: str) -> Any:
     """Parse JSON text, rejecting NaN and infinities, with a one-line error."""
@@ -91,6 +95,11 @@ def _waypoints(obj: dict[str, Any]) -> np.ndarray:
     value = obj["waypoints"]
     if not isinstance(value, list) or not value:
         raise InputError('"waypoints" must be a non-empty list of [x, y] pairs')
+    if len(value) > MAX_ANNULI:
+        raise InputError(
+            f'"waypoints" holds {len(value):,} waypoints; a request may hold at most {MAX_ANNULI:,} '
+            "(docs/limits.md)"
+        )
     rows = []
     for i, p in enumerate(value):
         if not isinstance(p, list) or len(p) != 2:

@@ -1,20 +1,25 @@
 """The ``uavloc`` command line (typer). It only wires the library's parts together.
 
-Errors a user can fix (bad files, bad values) print one line, ``error: ...``, on stderr and exit
-with status 2; usage errors (unknown flags) do the same.
+Every failure ends in one line on stderr and an exit status (``docs/limits.md`` lists them):
+errors a user can fix (bad files, values, flags) print ``error: ...`` and exit 2; a failure of
+the machine or a file's state (disk full, read-only, damaged) prints ``error: ...`` naming the
+file and what was kept, and exits 1; anything unexpected prints ``internal error: ...`` and
+exits 1. Ctrl-C exits 130. stdout carries only results; progress bars go to stderr.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Annotated
+from typing import IO, Annotated
 
 import typer
 
-from uavloc.errors import InputError, UavlocError
+from uavloc.errors import ConfigError, InputError, UavlocError
 
 app = typer.Typer(
     name="uavloc",
@@ -25,12 +30,31 @@ app = typer.Typer(
 )
 
 
-def _read_text(path: Path) -> str:
-    from uavloc.settings import read_text
+def _print_version(value: bool) -> None:
+    if value:
+        from uavloc import __version__
 
-    return sys.stdin.read() if str(path) == "-" else read_text(path, "file", InputError)
+        print(f"uavloc {__version__}")
+        raise typer.Exit()
 
 
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option("--version", callback=_print_version, is_eager=True, help="Print the version and exit."),
+    ] = False,
+) -> None:
+    """Robust UAV trajectory planning for radar localization of a ground target."""
+
+
+def _emit(text: str) -> None:
+    """Write one line of results to stdout now (a pipe reader sees each answer as it is computed)."""
+    sys.stdout.write(text + "\n")
+    sys.stdout.flush()
+
+
+# --------------------------------------------------------------------------- chebyshev
 @app.command()
 def chebyshev(
     file: Annotated[Path, typer.Argument(help="JSON request file ('-' for stdin); JSON lines with --batch.")],
@@ -41,36 +65,115 @@ def chebyshev(
         str, typer.Option(help="Relaxed circle solver: 'fast' (exact QP) or 'sdp' (cvxpy).")
     ] = "fast",
 ) -> None:
-    """Relaxed (SDP) and exact Chebyshev circles of a confidence region given as JSON."""
+    """Chebyshev circles, relaxed and exact, of regions given as JSON.
+
+    A request is read from a regular file of at most 16 MiB, or from stdin ('-'). With --batch,
+    lines are split on newline bytes only, each line is decoded as UTF-8 on its own (a bad line
+    gets an error object, the others are still answered), and each answer is written as soon as
+    it is computed.
+    """
     from uavloc.interfaces.chebyshev_io import METHODS, parse_json, parse_request, solve_request
+    from uavloc.settings import MAX_FILE_BYTES, decode_utf8, read_bytes
 
     if method not in METHODS:
         raise InputError(f"--method must be one of {', '.join(METHODS)}, got {method!r}")
-    text = _read_text(file)
-    base_dir = None if str(file) == "-" else file.resolve().parent
-    if not batch:
-        region = parse_request(parse_json(text), base_dir)
-        print(json.dumps(solve_request(region, method)))
+    stdin = str(file) == "-"
+    base_dir = None if stdin else file.resolve().parent
+    if batch:
+        _batch(file, stdin, base_dir, method)
         return
-    failures: list[str] = []
-    for number, line in enumerate(text.splitlines(), start=1):
-        if not line.strip():
+    if stdin:
+        data = _stdin_bytes().read(MAX_FILE_BYTES + 1)
+        if len(data) > MAX_FILE_BYTES:
+            raise InputError(
+                f"the request on stdin is over the limit of {MAX_FILE_BYTES:,} bytes (docs/limits.md)"
+            )
+        text = decode_utf8(data, "the request on stdin", InputError)
+    else:
+        text = decode_utf8(
+            read_bytes(file, "request file", InputError), f"request file {str(file)!r}", InputError
+        )
+    region = parse_request(parse_json(text), base_dir)
+    _emit(json.dumps(solve_request(region, method)))
+
+
+def _stdin_bytes() -> IO[bytes]:
+    """The bytes of stdin (a text stream without a buffer, as tests substitute, is encoded as UTF-8)."""
+    buffer = getattr(sys.stdin, "buffer", None)
+    if buffer is not None:
+        return buffer
+    import io
+
+    return io.BytesIO(sys.stdin.read().encode("utf-8", "surrogateescape"))
+
+
+def _lines(stream: IO[bytes], limit: int) -> Iterator[bytes | None]:
+    r"""Lines of a byte stream, split on ``\n`` only; None for a line longer than ``limit`` bytes.
+
+    Only ``\n`` ends a line: a U+2028 or a carriage return inside a JSON string is part of it.
+    A line is returned as soon as its newline arrives, so a pipe is answered as it is written.
+    """
+    while True:
+        line = stream.readline(limit + 1)
+        if not line:
+            return
+        if len(line) > limit and not line.endswith(b"\n"):
+            while True:  # skip the rest of the over-long line, a bounded chunk at a time
+                rest = stream.readline(1 << 20)
+                if not rest or rest.endswith(b"\n"):
+                    break
+            yield None
             continue
-        try:
-            result = solve_request(parse_request(parse_json(line), base_dir), method)
-        except (
-            UavlocError,
-            ValueError,
-            ArithmeticError,
-            RecursionError,
-        ) as exc:  # one bad line, not the batch
-            failures.append(f"line {number}: {exc}")
-            result = {"error": str(exc)}
-        print(json.dumps({"line": number, **result}), flush=True)
+        yield line[:-1] if line.endswith(b"\n") else line
+
+
+def _batch(file: Path, stdin: bool, base_dir: Path | None, method: str) -> None:
+    from uavloc.interfaces.chebyshev_io import parse_json, parse_request, solve_request
+    from uavloc.settings import MAX_FILE_BYTES, open_regular
+
+    stream = _stdin_bytes() if stdin else open_regular(file, "request file", InputError)
+    failures = 0
+    first = ""
+    try:
+        for number, line in enumerate(_lines(stream, MAX_FILE_BYTES), start=1):
+            if line is not None and not line.strip():
+                continue
+            try:
+                if line is None:
+                    raise InputError(
+                        f"the line is over the limit of {MAX_FILE_BYTES:,} bytes (docs/limits.md)"
+                    )
+                try:
+                    text = line.decode("utf-8")
+                except UnicodeDecodeError as exc:
+                    raise InputError(
+                        f"the line is not UTF-8 text: bad byte 0x{line[exc.start]:02x} "
+                        f"at byte {exc.start + 1}"
+                    ) from None
+                result = solve_request(parse_request(parse_json(text), base_dir), method)
+            except (
+                UavlocError,
+                ValueError,
+                ArithmeticError,
+                RecursionError,
+            ) as exc:  # one line, not the batch
+                message = " ".join(str(exc).split())
+                failures += 1
+                first = first or f"line {number}: {message}"
+                result = {"error": message}
+            _emit(json.dumps({"line": number, **result}))
+    except OSError as exc:
+        from uavloc.settings import os_reason
+
+        raise InputError(f"cannot read the requests from {str(file)!r}: {os_reason(exc)}") from None
+    finally:
+        if not stdin:
+            stream.close()
     if failures:
-        raise InputError(f"{len(failures)} request line(s) were invalid; first: {failures[0]}")
+        raise InputError(f"{failures} request line(s) were invalid; first: {first}")
 
 
+# --------------------------------------------------------------------------- reproduce
 @app.command()
 def reproduce(
     out: Annotated[str, typer.Option(help="Output directory.")] = "results/reproduce",
@@ -88,18 +191,23 @@ def reproduce(
         str | None, typer.Option(help="'fast' (default) or 'reference': the cvxpy formulation of every step.")
     ] = None,
 ) -> None:
-    """The paper's Sec. V simulation: Baseline 1, Algorithm 1, Algorithm 2, Baseline 2 on one seed."""
-    import os
+    """The main job: the paper's Sec. V simulation, figures and claims.
+
+    Flies Baseline 1, Algorithm 1, Algorithm 2 and Baseline 2 in the scenario of Table I on one
+    seed and writes waypoints.csv, summary.json and the paper's Fig. 2-4; with --seeds, also
+    seeds.csv, fig5_seeds.png and claims.md over many seeds.
+    """
     import time
 
-    from uavloc.errors import ConfigError
     from uavloc.experiments.config import load_config
-    from uavloc.experiments.reproduce import SCHEMES
+    from uavloc.experiments.reproduce import MAX_SEEDS, SCHEMES
     from uavloc.experiments.reproduce import reproduce as run
     from uavloc.planners import planner_class
 
     if seeds < 1:
         raise ConfigError(f"--seeds must be >= 1, got {seeds}")
+    if seeds > MAX_SEEDS:
+        raise ConfigError(f"--seeds {seeds:,} is above the limit of {MAX_SEEDS:,} (docs/limits.md)")
     if workers < 0:
         raise ConfigError(f"--workers must be >= 0, got {workers}")
     _check_seed("--seed", seed)
@@ -107,6 +215,9 @@ def reproduce(
     names = SCHEMES if schemes is None else tuple(s.strip() for s in schemes.split(",") if s.strip())
     if not names:
         raise ConfigError("--schemes needs at least one planner name")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ConfigError(f"--schemes lists {twice[0]!r} more than once")
     for name in names:
         planner_class(name)
     cfg = load_config(config).with_solver_path(solver_path)
@@ -123,7 +234,7 @@ def reproduce(
                 out_dir,
                 seed=seed,
                 seeds=seeds,
-                workers=workers or os.cpu_count() or 1,
+                workers=workers,
                 schemes=names,
                 progress=lambda k: bar.advance(task, k),
             )
@@ -134,18 +245,20 @@ def reproduce(
     for name, fin in summary["schemes"].items():
         print(
             f"  {name:10s} R_relaxed = {_fmt(fin['R_relaxed'])} m   R_exact = {_fmt(fin['R_exact'])} m   "
-            f"err = {_fmt(fin['err'])} m"
+            f"err = {_fmt(fin['err'])} m" + ("   (empty region)" if fin.get("empty") else "")
         )
 
 
 def _fmt(x: float | None) -> str:
-    return "   n/a" if x is None else f"{x:8.3f}"
+    return "     n/a" if x is None else f"{x:8.3f}"
 
 
 def _out_dir(text: str) -> Path:
     """An output directory from the command line: not empty, not an existing file."""
     if not text.strip():
         raise InputError("--out must name a directory")
+    if "\0" in text:
+        raise InputError(f"--out {text!r} contains a NUL byte")
     path = Path(text)
     if path.exists() and not path.is_dir():
         raise InputError(f"--out {text!r} exists and is not a directory")
@@ -157,6 +270,7 @@ def _check_seed(flag: str, seed: int) -> None:
         raise InputError(f"{flag} must be in [0, 2^63), got {seed}")
 
 
+# --------------------------------------------------------------------------- sweep
 @app.command()
 def sweep(
     config: Annotated[
@@ -176,13 +290,28 @@ def sweep(
     solver_path: Annotated[
         str | None, typer.Option(help="'fast' (default) or 'reference': the cvxpy formulation of every step.")
     ] = None,
+    dry_run: Annotated[
+        bool,
+        typer.Option(
+            "--dry-run", help="Check the sweep and count its episodes (stored, to fly); fly nothing."
+        ),
+    ] = False,
 ) -> None:
-    """Monte-Carlo sweep over scenarios x planners x seeds into an SQLite file; re-running resumes."""
-    import os
+    """Monte-Carlo sweeps into SQLite; re-running resumes.
 
-    from uavloc.errors import ConfigError
+    A grid of scenarios x planners x seeds. Each finished episode is stored in one transaction,
+    so a sweep killed at any moment resumes
+    where it stopped. Two sweeps on one database fly disjoint episodes.
+    """
+    from uavloc.experiments.parallel import worker_count
     from uavloc.experiments.store import Store
-    from uavloc.experiments.sweep import connect, episodes, episodes_per_second, load_sweep, run_sweep
+    from uavloc.experiments.sweep import (
+        count_finished,
+        episodes_per_second,
+        grid_scenarios,
+        load_sweep,
+        run_sweep,
+    )
     from uavloc.settings import read_toml
 
     data: dict = {}
@@ -202,12 +331,20 @@ def sweep(
     }
     cfg, spec = load_sweep(data, source, overrides)
     cfg = cfg.with_solver_path(solver_path)
-    n_workers = workers or os.cpu_count() or 1
+    grid_scenarios(cfg, spec)  # every scenario of the grid is valid before the database is touched
     if scheduler is not None:
-        if not scheduler.strip():
-            raise ConfigError("--scheduler needs an address such as tcp://HOST:PORT")
-        connect(scheduler).close()  # fail before creating the database
-    episodes(cfg, spec)  # every scenario of the grid is valid before the database is touched
+        from uavloc.experiments.cluster import probe_scheduler
+
+        probe_scheduler(scheduler)  # fails in one line, in bounded time, before the database exists
+    if dry_run:
+        stored = 0
+        if db.exists():
+            with Store(db, readonly=True) as store:
+                stored = count_finished(store, cfg, spec)
+        to_fly = spec.size - stored
+        where = scheduler or f"{worker_count(workers, to_fly)} local worker(s)"
+        print(f"{spec.size} episode(s) in the sweep; {stored} already in {db}; {to_fly} to fly on {where}")
+        return
     from uavloc.interfaces.progress import progress_bar
 
     with Store(db) as store, progress_bar("sweep", "episodes") as bar:
@@ -216,16 +353,23 @@ def sweep(
         def progress(done: int, total: int) -> None:
             bar.update(task, completed=done, total=total)
 
-        report = run_sweep(store, cfg, spec, workers=n_workers, scheduler=scheduler, progress=progress)
-    where = scheduler or f"{n_workers} local worker(s)"
+        report = run_sweep(store, cfg, spec, workers=workers, scheduler=scheduler, progress=progress)
+    where = scheduler or f"{report.workers} local worker(s)"
+    others = f"; {report.taken} being flown by another sweep on {db}" if report.taken else ""
     if report.written:
         rate = episodes_per_second(report)
         print(
             f"{report.written} episode(s) flown on {where} in {report.wall_s:.1f} s ({rate:.2f}/s); "
-            f"{report.skipped} already in {db}; {report.total} in the sweep"
+            f"{report.skipped} already in {db}{others}; {report.total} in the sweep"
         )
     elif not report.interrupted and not report.failures:
-        print(f"nothing to fly: all {report.total} episode(s) of the sweep are already in {db}")
+        if report.taken:
+            print(
+                f"nothing flown here: {report.skipped} episode(s) already in {db}{others}; "
+                f"{report.total} in the sweep"
+            )
+        else:
+            print(f"nothing to fly: all {report.total} episode(s) of the sweep are already in {db}")
     if report.failures:
         first = report.failures[0]
         print(
@@ -242,6 +386,7 @@ def sweep(
         raise typer.Exit(130)
 
 
+# --------------------------------------------------------------------------- report
 @app.command()
 def report(
     db: Annotated[Path, typer.Argument(help="Study database written by `uavloc sweep`.")],
@@ -249,7 +394,12 @@ def report(
     accuracy: Annotated[float, typer.Option(help="Accuracy for 'waypoints needed', metres.")] = 1.0,
     seed: Annotated[int, typer.Option(help="Seed of the bootstrap resampling.")] = 0,
 ) -> None:
-    """Statistics of a study: report.md, CSVs (episodes.csv, ...) and figures."""
+    """Statistics of a study database: report.md, CSVs and figures.
+
+    Reads the database in one transaction (a consistent snapshot, also while a sweep writes it),
+    and writes report.md, episodes.csv, waypoint_stats.csv, coverage.csv, accuracy.csv and three
+    figures.
+    """
     from uavloc.experiments.report import build_report
 
     if not (0 < accuracy < math.inf):
@@ -259,6 +409,7 @@ def report(
     print(f"wrote {out}/report.md and {len(info['files']) - 1} more files from {info['episodes']} episodes")
 
 
+# --------------------------------------------------------------------------- scenario
 @app.command()
 def scenario(
     out: Annotated[Path | None, typer.Option(help="Write the TOML here instead of printing it.")] = None,
@@ -267,21 +418,28 @@ def scenario(
     ] = None,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing --out file.")] = False,
 ) -> None:
-    """Print (or write) a scenario as TOML, Table I of the paper by default, with derived values."""
+    """Print or write a scenario as TOML, Table I by default."""
     import tomli_w
 
+    from uavloc.errors import StorageError
     from uavloc.scenario import Scenario
+    from uavloc.settings import os_reason
 
     sc = Scenario.load_toml(config) if config else Scenario.paper()
     if out is not None:
+        if "\0" in str(out):
+            raise InputError(f"--out {str(out)!r} contains a NUL byte")
         if out.is_dir():
             raise InputError(f"--out {str(out)!r} is a directory; give a file name")
         if out.exists() and not force:
             raise InputError(f"--out {str(out)!r} exists; add --force to overwrite it")
+        if not out.parent.is_dir():
+            raise InputError(f"--out {str(out)!r}: the directory {str(out.parent)!r} does not exist")
         try:
-            sc.save_toml(out)
+            _write_atomically(out, tomli_w.dumps(sc.to_dict()))
         except OSError as exc:
-            raise InputError(f"cannot write {str(out)!r}: {exc.strerror or exc}") from None
+            kept = "the existing file is unchanged" if out.exists() else "nothing was written"
+            raise StorageError(f"cannot write {str(out)!r}: {os_reason(exc)}; {kept}") from None
         print(f"wrote {out}")
         return
     print(tomli_w.dumps(sc.to_dict()), end="")
@@ -291,37 +449,113 @@ def scenario(
     )
 
 
+def _write_atomically(path: Path, text: str) -> None:
+    """Write ``text`` to a temporary file beside ``path`` and move it into place: never half a file."""
+    import tempfile
+
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
 from uavloc.interfaces.field import register as _register_field_commands  # noqa: E402 - after app
 
 _register_field_commands(app)
 
 
+def _whole_summaries(application: typer.Typer) -> None:
+    """Give every command (the field commands too) its docstring's first paragraph as the summary.
+
+    click would otherwise cut the summary at the first full stop ("The paper's Sec.") or at
+    45 characters in ``uavloc --help``.
+    """
+    for info in application.registered_commands:
+        if info.short_help:
+            continue
+        doc = info.help or (info.callback.__doc__ if info.callback else None) or ""
+        first = " ".join(doc.strip().split("\n\n")[0].split())
+        if first:
+            info.short_help = first
+
+
+_whole_summaries(app)
+
+
+# --------------------------------------------------------------------------- entry
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _quiet_stdout() -> None:
+    """After a broken pipe, point stdout at /dev/null so the interpreter's final flush is silent."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # stdout is not a real file (tests capture it)
+        pass
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; return the exit status (2 for any error the user can fix)."""
+    """Run the command line; return its exit status (``docs/limits.md`` lists them).
+
+    0 success; 2 an error the user can fix; 1 a failure of the machine or a file's state, a
+    failed episode or output, or an internal error; 130 Ctrl-C; 141 stdout closed (a broken pipe).
+    Set ``UAVLOC_DEBUG=1`` to see the traceback of an internal error.
+    """
+    import sqlite3
+
     args = sys.argv[1:] if argv is None else list(argv)
     if not args:
         args = ["--help"]
-    from uavloc.runtime import single_threaded_blas
-
-    single_threaded_blas()
     try:
+        from uavloc.runtime import single_threaded_blas
+
+        single_threaded_blas()
         rv = app(args=args, standalone_mode=False, prog_name="uavloc")
     except UavlocError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        _error_line(f"error: {_one_line(exc)}")
+        return exc.exit_status
     except (typer.Abort, KeyboardInterrupt):
-        print("error: interrupted", file=sys.stderr)
+        _error_line("error: interrupted")
         return 130
     except typer.Exit as exc:
         return int(getattr(exc, "exit_code", 0) or 0)
+    except BrokenPipeError:
+        _quiet_stdout()
+        return 141
     except Exception as exc:
         # Usage errors (unknown option, missing argument) come from typer's click layer, whose
         # classes moved between typer versions: recognize them by their interface.
         if hasattr(exc, "format_message") and hasattr(exc, "exit_code"):
-            print(f"error: {exc.format_message()}", file=sys.stderr)
+            _error_line(f"error: {_one_line(exc.format_message())}")
             return int(exc.exit_code) if exc.exit_code else 2
-        raise
+        if os.environ.get("UAVLOC_DEBUG"):
+            raise
+        if isinstance(exc, OSError):  # the machine, not the input: a file the code did not expect to fail
+            where = f" {exc.filename!r}:" if getattr(exc, "filename", None) else ""
+            _error_line(f"error:{where} {_one_line(exc.strerror or exc)}")
+            return 1
+        if isinstance(exc, sqlite3.Error):
+            _error_line(f"error: database: {_one_line(exc)}")
+            return 1
+        _error_line(
+            f"internal error: {type(exc).__name__}: {_one_line(exc)} (a bug in uavloc: please report it with "
+            "the command that caused it; UAVLOC_DEBUG=1 shows the traceback)"
+        )
+        return 1
     return rv if isinstance(rv, int) else 0
+
+
+def _error_line(text: str) -> None:
+    from contextlib import suppress
+
+    with suppress(OSError, ValueError):  # stderr closed: the exit status still tells
+        print(text, file=sys.stderr, flush=True)
 
 
 def entry_point() -> None:  # pragma: no cover - exercised through the console script

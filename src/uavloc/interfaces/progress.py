@@ -1,7 +1,12 @@
-"""Progress bars (rich) for long commands: counts, rate and ETA."""
+"""Progress bars (rich) for long commands: counts, rate and ETA, on stderr.
+
+stdout carries only a command's results, so that it can be piped; the bars go to stderr (and
+rich draws them only where stderr is a terminal).
+"""
 
 from __future__ import annotations
 
+from rich.console import Console
 from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
@@ -29,7 +34,7 @@ class RateColumn(ProgressColumn):
 
 
 def progress_bar(label: str, unit: str) -> Progress:
-    """A bar with ``done/total unit``, the rate, elapsed time and the time remaining."""
+    """A bar on stderr with ``done/total unit``, the rate, elapsed time and the time remaining."""
     return Progress(
         TextColumn(f"[bold]{label}"),
         BarColumn(),
@@ -39,4 +44,5 @@ def progress_bar(label: str, unit: str) -> Progress:
         TimeElapsedColumn(),
         TextColumn("eta"),
         TimeRemainingColumn(),
+        console=Console(stderr=True),
     )
