@@ -49,8 +49,12 @@ def _tcp_reachable(address: str, timeout_s: float) -> None:
         raise ConfigError(f"cannot reach the dask scheduler at {address}: {reason}") from None
 
 
-def probe_scheduler(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
-    """Raise a one-line :class:`ConfigError` unless a dask scheduler answers at ``address`` in time."""
+def probe_scheduler(address: str, timeout_s: float | None = None) -> None:
+    """Raise a one-line :class:`ConfigError` unless a dask scheduler answers at ``address`` in time.
+
+    ``timeout_s`` defaults to :data:`CONNECT_TIMEOUT_S` (read at each call).
+    """
+    timeout_s = CONNECT_TIMEOUT_S if timeout_s is None else timeout_s
     _import_distributed()
     if not address.strip():
         raise ConfigError("--scheduler needs an address such as tcp://HOST:PORT")
@@ -94,8 +98,9 @@ def probe_scheduler(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
         )
 
 
-def connect(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Any:
+def connect(address: str, timeout_s: float | None = None) -> Any:
     """A dask ``Client`` of the scheduler at ``address``, or a one-line :class:`ConfigError`."""
+    timeout_s = CONNECT_TIMEOUT_S if timeout_s is None else timeout_s
     distributed = _import_distributed()
     probe_scheduler(address, timeout_s)
     try:

@@ -134,7 +134,10 @@ def _family_labels(groups: Sequence[tuple[str, str]]) -> dict[tuple[str, str], s
     for g in groups:
         mine = [h for h in groups if h[0] == g[0]]
         own = differing(mine, lambda k: k.startswith(("mission.", "planner.")))
-        labels[g] = ", ".join(f"{k.removeprefix('planner.')}={flat[g].get(k)}" for k in (*shared, *own))
+        # A setting missing from a group's settings is the planner's or the mission's default.
+        labels[g] = ", ".join(
+            f"{k.removeprefix('planner.')}={flat[g].get(k, 'default')}" for k in (*shared, *own)
+        )
     return labels
 
 

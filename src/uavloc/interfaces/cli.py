@@ -9,17 +9,34 @@ exits 1. Ctrl-C exits 130. stdout carries only results; progress bars go to stde
 
 from __future__ import annotations
 
-import json
-import math
 import os
+import signal
 import sys
-from collections.abc import Iterator
-from pathlib import Path
-from typing import IO, Annotated
 
-import typer
 
-from uavloc.errors import ConfigError, InputError, UavlocError
+def _interrupted_while_starting(signum: int, frame: object) -> None:  # pragma: no cover - timing
+    os.write(2, b"error: interrupted\n")
+    os._exit(130)
+
+
+# Ctrl-C while this module (and typer) is still being imported, before main() can catch it:
+# one line and exit status 130 instead of a traceback from the import machinery. The previous
+# handler is restored at the end of the module.
+try:
+    _PREVIOUS_SIGINT = signal.signal(signal.SIGINT, _interrupted_while_starting)
+except ValueError:  # imported from a thread other than the main one
+    _PREVIOUS_SIGINT = None
+
+import functools  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+from collections.abc import Callable, Iterator  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import IO, Annotated, Any  # noqa: E402
+
+import typer  # noqa: E402
+
+from uavloc.errors import ConfigError, InputError, UavlocError  # noqa: E402
 
 app = typer.Typer(
     name="uavloc",
@@ -162,6 +179,8 @@ def _batch(file: Path, stdin: bool, base_dir: Path | None, method: str) -> None:
                 first = first or f"line {number}: {message}"
                 result = {"error": message}
             _emit(json.dumps({"line": number, **result}))
+    except BrokenPipeError:
+        raise  # stdout closed by its reader: main() ends quietly
     except OSError as exc:
         from uavloc.settings import os_reason
 
@@ -468,13 +487,38 @@ from uavloc.interfaces.field import register as _register_field_commands  # noqa
 _register_field_commands(app)
 
 
-def _whole_summaries(application: typer.Typer) -> None:
-    """Give every command (the field commands too) its docstring's first paragraph as the summary.
+class _Interrupted(BaseException):
+    """Ctrl-C inside a command, carried past typer (which would turn it into a silent exit 130)."""
 
-    click would otherwise cut the summary at the first full stop ("The paper's Sec.") or at
-    45 characters in ``uavloc --help``.
+
+class _BrokenPipe(BaseException):
+    """stdout closed by its reader, carried past typer (which would exit 1 and wrap sys.stdout)."""
+
+
+def _guarded(callback: Callable[..., Any]) -> Callable[..., Any]:
+    @functools.wraps(callback)
+    def run(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return callback(*args, **kwargs)
+        except KeyboardInterrupt:
+            raise _Interrupted from None
+        except BrokenPipeError:
+            raise _BrokenPipe from None
+
+    return run
+
+
+def _conventions(application: typer.Typer) -> None:
+    """Apply the command-line conventions to every command, the field commands too.
+
+    Each command's summary in ``uavloc --help`` is its docstring's first paragraph, whole (click
+    would cut it at the first full stop, "The paper's Sec.", or at 45 characters). Ctrl-C and a
+    closed stdout reach :func:`main`, which reports them in one line.
     """
     for info in application.registered_commands:
+        if info.callback is not None and not getattr(info.callback, "_uavloc_guarded", False):
+            info.callback = _guarded(info.callback)
+            info.callback._uavloc_guarded = True  # type: ignore[attr-defined]
         if info.short_help:
             continue
         doc = info.help or (info.callback.__doc__ if info.callback else None) or ""
@@ -483,7 +527,9 @@ def _whole_summaries(application: typer.Typer) -> None:
             info.short_help = first
 
 
-_whole_summaries(app)
+_conventions(app)
+if _PREVIOUS_SIGINT is not None:
+    signal.signal(signal.SIGINT, _PREVIOUS_SIGINT)
 
 
 # --------------------------------------------------------------------------- entry
@@ -520,12 +566,12 @@ def main(argv: list[str] | None = None) -> int:
     except UavlocError as exc:
         _error_line(f"error: {_one_line(exc)}")
         return exc.exit_status
-    except (typer.Abort, KeyboardInterrupt):
+    except (typer.Abort, KeyboardInterrupt, _Interrupted):
         _error_line("error: interrupted")
         return 130
     except typer.Exit as exc:
         return int(getattr(exc, "exit_code", 0) or 0)
-    except BrokenPipeError:
+    except (BrokenPipeError, _BrokenPipe):
         _quiet_stdout()
         return 141
     except Exception as exc:
