@@ -27,6 +27,7 @@ try:
 except ValueError:  # imported from a thread other than the main one
     _PREVIOUS_SIGINT = None
 
+import contextlib  # noqa: E402
 import functools  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
@@ -63,6 +64,18 @@ def _root(
     ] = False,
 ) -> None:
     """Robust UAV trajectory planning for radar localization of a ground target."""
+
+
+class _Exit(BaseException):
+    """End a command with this exit status after it printed its own message.
+
+    Not typer's Exit: typer also turns a Ctrl-C it catches into an exit status 130 and says
+    nothing, and :func:`main` must tell that one apart to print it.
+    """
+
+    def __init__(self, status: int) -> None:
+        super().__init__(status)
+        self.status = status
 
 
 def _emit(text: str) -> None:
@@ -259,7 +272,7 @@ def reproduce(
             )
     except KeyboardInterrupt:
         print(f"interrupted: nothing written; what {out} held is unchanged", file=sys.stderr)
-        raise typer.Exit(130) from None
+        raise _Exit(130) from None
     print(f"wrote {out}/waypoints.csv, summary.json and figures in {time.perf_counter() - t0:.1f} s")
     for name, fin in summary["schemes"].items():
         print(
@@ -396,13 +409,13 @@ def sweep(
             f"first: {first.key[1]} seed {first.key[4]}: {first.message}",
             file=sys.stderr,
         )
-        raise typer.Exit(1)
+        raise _Exit(1)
     if report.interrupted:
         print(
             f"interrupted: kept the {report.written} finished episode(s); run the same command to resume",
             file=sys.stderr,
         )
-        raise typer.Exit(130)
+        raise _Exit(130)
 
 
 # --------------------------------------------------------------------------- report
@@ -569,6 +582,8 @@ def main(argv: list[str] | None = None) -> int:
     except (typer.Abort, KeyboardInterrupt, _Interrupted):
         _error_line("error: interrupted")
         return 130
+    except _Exit as exc:
+        return exc.status
     except typer.Exit as exc:
         return int(getattr(exc, "exit_code", 0) or 0)
     except (BrokenPipeError, _BrokenPipe):
@@ -594,6 +609,9 @@ def main(argv: list[str] | None = None) -> int:
             "the command that caused it; UAVLOC_DEBUG=1 shows the traceback)"
         )
         return 1
+    if rv == 130:  # typer caught a Ctrl-C outside a command (while parsing) and said nothing
+        _error_line("error: interrupted")
+        return 130
     return rv if isinstance(rv, int) else 0
 
 
@@ -606,4 +624,17 @@ def _error_line(text: str) -> None:
 
 def entry_point() -> None:  # pragma: no cover - exercised through the console script
     """Console-script entry: exit with :func:`main`'s status."""
-    sys.exit(main())
+    status = main()
+    if status == 130:
+        # After a Ctrl-C that passed through some code on its way to main(), CPython may end the
+        # process by SIGINT itself (status -2, not 130) although main() handled it. Run the exit
+        # handlers, then leave with the status main() chose.
+        import atexit
+
+        with contextlib.suppress(Exception):
+            atexit._run_exitfuncs()
+        with contextlib.suppress(Exception):
+            sys.stdout.flush()
+            sys.stderr.flush()
+        os._exit(status)
+    sys.exit(status)

@@ -1,7 +1,7 @@
 """Progress bars (rich) for long commands: counts, rate and ETA, on stderr.
 
-stdout carries only a command's results, so that it can be piped; the bars go to stderr (and
-rich draws them only where stderr is a terminal).
+stdout carries only a command's results, so that it can be piped; the bars go to stderr, and
+only where stderr is a terminal: a script that reads stderr sees just the one-line messages.
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ class RateColumn(ProgressColumn):
 
 def progress_bar(label: str, unit: str) -> Progress:
     """A bar on stderr with ``done/total unit``, the rate, elapsed time and the time remaining."""
+    console = Console(stderr=True)
     return Progress(
         TextColumn(f"[bold]{label}"),
         BarColumn(),
@@ -44,5 +45,6 @@ def progress_bar(label: str, unit: str) -> Progress:
         TimeElapsedColumn(),
         TextColumn("eta"),
         TimeRemainingColumn(),
-        console=Console(stderr=True),
+        console=console,
+        disable=not console.is_terminal,
     )
