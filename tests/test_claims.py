@@ -242,7 +242,8 @@ def test_report_counts_empty_regions_and_misses(tmp_path, capsys):
             for e in eps
         )
         wp_empty, wp_all = conn.execute(
-            "SELECT SUM(w.empty), COUNT(*) FROM waypoints w JOIN episodes e ON e.id = w.episode WHERE e.planner = ?",
+            "SELECT SUM(w.empty), COUNT(*) FROM waypoints w JOIN episodes e ON e.id = w.episode"
+            " WHERE e.planner = ?",
             (planner,),
         ).fetchone()
         final_empty = sum(e[1] is None for e in eps)

@@ -3,6 +3,7 @@
 import io
 import json
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -160,3 +161,99 @@ def test_console_script_end_to_end():
         check=False,
     )
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "Traceback" not in bad.stderr
+
+
+def _region_line(**changes):
+    return json.dumps({**json.loads((EXAMPLES / "region.json").read_text()), **changes})
+
+
+def test_batch_splits_on_newline_bytes_only_and_decodes_each_line(tmp_path, capsys):
+    good = _region_line()
+    # a U+2028 (a line separator for str.splitlines) inside a string, a raw CR, a Latin-1 byte
+    sep = json.dumps({"waypoints": [[0, 0]], "inner": [0], "outer": [1], "x\u2028y": 1}, ensure_ascii=False)
+    path = tmp_path / "b.jsonl"
+    path.write_bytes(
+        good.encode() + b"\n" + sep.encode() + b"\n" + b'{"caf\xe9": 1}\n' + good.encode() + b"\r\n" + b"  \n"
+    )
+    code, out, err = run(["chebyshev", "--batch", path], capsys)
+    rows = [json.loads(line) for line in out.splitlines()]
+    assert [r["line"] for r in rows] == [1, 2, 3, 4]  # nothing shifted
+    assert "error" not in rows[0] and "error" not in rows[3]
+    assert "unknown request key 'x\\u2028y'" in rows[1]["error"]  # repr() shows it escaped
+    assert rows[2]["error"] == "the line is not UTF-8 text: bad byte 0xe9 at byte 6"
+    assert code == 2 and "2 request line(s) were invalid; first: line 2" in err
+    assert all(ord(c) < 128 for c in out)  # answers are ASCII JSON whatever the locale
+
+
+def test_batch_in_a_pipe_is_answered_line_by_line_under_any_locale():
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if not k.startswith(("LC_", "LANG", "PYTHONIOENCODING", "PYTHONUTF8"))
+    }
+    env.update(LANG="C", LC_ALL="C", PYTHONUTF8="0")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "uavloc", "chebyshev", "--batch", "-"],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=env,
+    )
+    try:
+        for i, line in enumerate([_region_line().encode(), b'{"\xff": 1}', _region_line().encode()], start=1):
+            proc.stdin.write(line + b"\n")
+            proc.stdin.flush()
+            answer = json.loads(proc.stdout.readline())  # arrives before the next request is written
+            assert answer["line"] == i and (("error" in answer) == (i == 2)), answer
+        proc.stdin.close()
+        assert proc.wait(timeout=60) == 2
+        err = proc.stderr.read().decode()
+        assert err.count("\n") == 1 and "1 request line(s) were invalid" in err and "Traceback" not in err
+    finally:
+        proc.kill()
+
+
+def test_request_limits(tmp_path, capsys):
+    from uavloc.interfaces.chebyshev_io import MAX_ANNULI
+    from uavloc.settings import MAX_FILE_BYTES
+
+    many = {
+        "waypoints": [[0, 0]] * (MAX_ANNULI + 1),
+        "inner": [0] * (MAX_ANNULI + 1),
+        "outer": [1] * (MAX_ANNULI + 1),
+    }
+    path = tmp_path / "many.json"
+    path.write_text(json.dumps(many))
+    code, _, err = run(["chebyshev", path], capsys)
+    assert (
+        code == 2 and f"holds {MAX_ANNULI + 1:,} waypoints; a request may hold at most {MAX_ANNULI:,}" in err
+    )
+    big = tmp_path / "big.json"
+    big.write_bytes(b" " * (MAX_FILE_BYTES + 1))
+    code, _, err = run(["chebyshev", big], capsys)
+    assert code == 2 and err.count("\n") == 1 and "the limit is 16,777,216" in err
+    lines = tmp_path / "long.jsonl"
+    lines.write_bytes(b"[" + b" " * (MAX_FILE_BYTES + 10) + b"]\n" + _region_line().encode() + b"\n")
+    code, out, err = run(["chebyshev", "--batch", lines], capsys)
+    rows = [json.loads(line) for line in out.splitlines()]
+    assert (
+        [r["line"] for r in rows] == [1, 2]
+        and "over the limit" in rows[0]["error"]
+        and "error" not in rows[1]
+    )
+
+
+def test_version_and_whole_summaries(capsys):
+    from uavloc import __version__
+    from uavloc.interfaces.cli import app
+
+    code, out, _ = run(["--version"], capsys)
+    assert code == 0 and out == f"uavloc {__version__}\n"
+    code, out, _ = run(["--help"], capsys)
+    assert code == 0
+    listing = " ".join(out.split("Commands:")[1].split())
+    for info in app.registered_commands:
+        name = info.name or info.callback.__name__
+        first = " ".join(info.callback.__doc__.strip().split("\n\n")[0].split())
+        assert f"{name} {first}" in listing, (name, first, listing)  # the whole first paragraph
+        assert not first.endswith("...")

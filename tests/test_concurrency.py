@@ -69,7 +69,10 @@ def test_two_sweeps_on_one_database_fly_disjoint_episodes(tmp_path):
     cfg = tmp_path / "c.toml"
     cfg.write_text(CONFIG.replace("num_waypoints = 3", "num_waypoints = 6"))
     db = tmp_path / "two.db"
-    assert main(["sweep", str(cfg), "--db", str(db), "--planners", "orbit", "--targets", "1", "--seeds", "1"]) == 0
+    assert (
+        main(["sweep", str(cfg), "--db", str(db), "--planners", "orbit", "--targets", "1", "--seeds", "1"])
+        == 0
+    )
     total = 10 * 2 * 2
     cmd = _sweep_cmd(cfg, db, 10, planners="orbit,baseline2")
     first = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
@@ -90,14 +93,20 @@ def test_two_sweeps_on_one_database_fly_disjoint_episodes(tmp_path):
 
 
 def test_claims_of_a_dead_process_are_taken_over_and_live_ones_left(tmp_path):
-    config = parse_config({"scenario": {"num_waypoints": 2}, "mission": {"estimator": "exact", "score_ml": False}})
+    config = parse_config(
+        {"scenario": {"num_waypoints": 2}, "mission": {"estimator": "exact", "score_ml": False}}
+    )
     spec = SweepSpec(planners=("orbit",), targets=2, seeds=2, seed=3)
     keys = [e.key for e in episodes(config, spec)]
-    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    )
     dead_pid = int(dead.stdout)
     with Store(tmp_path / "c.db") as store:
         gone = Owner(run=90, pid=dead_pid, host=Owner.this_process(0).host, process_start="1")
-        alive = Owner(run=91, pid=os.getpid(), host=gone.host, process_start=Owner.this_process(0).process_start)
+        alive = Owner(
+            run=91, pid=os.getpid(), host=gone.host, process_start=Owner.this_process(0).process_start
+        )
         assert store.claim(keys[:2], gone) == (keys[:2], 0, 0)
         assert store.claim(keys[2:3], alive) == (keys[2:3], 0, 0)
         report = run_sweep(store, config, spec, workers=1)
@@ -111,7 +120,9 @@ def test_claims_of_a_dead_process_are_taken_over_and_live_ones_left(tmp_path):
 
 
 def test_cli_says_what_another_sweep_is_flying(tmp_path, capsys):
-    config = parse_config({"scenario": {"num_waypoints": 2}, "mission": {"estimator": "exact", "score_ml": False}})
+    config = parse_config(
+        {"scenario": {"num_waypoints": 2}, "mission": {"estimator": "exact", "score_ml": False}}
+    )
     spec = SweepSpec(planners=("orbit",), targets=1, seeds=2, seed=4)
     cfg = tmp_path / "c.toml"
     cfg.write_text("[scenario]\nnum_waypoints = 2\n[mission]\nestimator = 'exact'\nscore_ml = false\n")
@@ -119,7 +130,20 @@ def test_cli_says_what_another_sweep_is_flying(tmp_path, capsys):
     with Store(db) as store:
         me = Owner.this_process(77)
         store.claim([e.key for e in episodes(config, spec)], me)
-    args = ["sweep", str(cfg), "--db", str(db), "--planners", "orbit", "--targets", "1", "--seeds", "2", "--seed", "4"]
+    args = [
+        "sweep",
+        str(cfg),
+        "--db",
+        str(db),
+        "--planners",
+        "orbit",
+        "--targets",
+        "1",
+        "--seeds",
+        "2",
+        "--seed",
+        "4",
+    ]
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "nothing flown here: 0 episode(s) already in" in out and "2 being flown by another sweep" in out
@@ -139,4 +163,7 @@ def test_workers_are_capped_by_episodes_and_cores(tmp_path, capsys):
     assert time.perf_counter() - t0 < 30
     assert main([*args, "--seeds", "3", "--workers", "100", "--dry-run"]) == 0
     out = capsys.readouterr().out
-    assert f"3 episode(s) in the sweep; 1 already in {tmp_path / 'w.db'}; 2 to fly on {min(2, available_cores())}" in out
+    assert (
+        f"3 episode(s) in the sweep; 1 already in {tmp_path / 'w.db'}; "
+        f"2 to fly on {min(2, available_cores())}" in out
+    )

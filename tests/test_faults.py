@@ -85,7 +85,7 @@ def episodes_in(db: Path) -> int:
 def test_full_disk_sweep_keeps_what_it_stored(tmp_path, capsys):
     with tmpfs(tmp_path / "full", "300k") as disk:
         db = disk / "s.db"
-        code, out, err = run(capsys, "sweep", "--db", db, *SWEEP, "--targets", "40")
+        code, _, err = run(capsys, "sweep", "--db", db, *SWEEP, "--targets", "40")
         one_line(err, "database or disk is full")
         assert code == 1
         stored = int(err.split("this run stored ")[1].split()[0])
@@ -345,7 +345,7 @@ def test_ctrl_c_in_the_first_seconds_of_a_sweep(tmp_path):
         )
         time.sleep(delay)
         os.killpg(proc.pid, signal.SIGINT)  # as a terminal does: the whole process group
-        out, err = proc.communicate(timeout=120)
+        _, err = proc.communicate(timeout=120)
         text = err.decode()
         assert proc.returncode in (130, 0), (delay, proc.returncode, text)
         assert "Traceback" not in text and "KeyboardInterrupt" not in text, (delay, text)

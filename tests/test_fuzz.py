@@ -1,4 +1,7 @@
-"""hypothesis fuzzes the JSON requests and the TOML configs: any input exits 0 or 2, in one line, never a traceback."""
+"""hypothesis fuzzes the JSON requests and the TOML configs.
+
+Any input exits 0 or 2, with one line on stderr, never a traceback.
+"""
 
 import json
 import subprocess
@@ -19,7 +22,11 @@ numbers = st.one_of(
     st.sampled_from([0, 1, -1, 1e9, 1e10, 1e-300, 2**63, 10**400]),
 )
 scalars = st.one_of(st.none(), st.booleans(), numbers, st.text(max_size=8))
-values = st.recursive(scalars, lambda inner: st.lists(inner, max_size=5) | st.dictionaries(st.text(max_size=6), inner, max_size=3), max_leaves=12)
+values = st.recursive(
+    scalars,
+    lambda inner: st.lists(inner, max_size=5) | st.dictionaries(st.text(max_size=6), inner, max_size=3),
+    max_leaves=12,
+)
 pairs = st.lists(st.lists(numbers, min_size=0, max_size=3), min_size=0, max_size=6)
 requests = st.fixed_dictionaries(
     {},
@@ -61,7 +68,11 @@ def test_json_requests(capsys, request):
 
 
 @settings(max_examples=60, suppress_health_check=CAPSYS)
-@given(lines=st.lists(st.one_of(st.binary(max_size=40), requests.map(lambda r: json.dumps(r).encode())), max_size=6))
+@given(
+    lines=st.lists(
+        st.one_of(st.binary(max_size=40), requests.map(lambda r: json.dumps(r).encode())), max_size=6
+    )
+)
 def test_batch_lines_of_any_bytes(capsys, lines):
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "b.jsonl"
@@ -82,7 +93,8 @@ toml_scalars = st.one_of(
 )
 toml_values = st.recursive(toml_scalars, lambda inner: st.lists(inner, max_size=4), max_leaves=8)
 SCENARIO_KEYS = [
-    "altitude_m", "transmit_power_w", "power_gain_db", "noise_power_dbm", "waveform_constant", "max_speed_mps",
+    "altitude_m", "transmit_power_w", "power_gain_db", "noise_power_dbm", "waveform_constant",
+    "max_speed_mps",
     "num_waypoints", "samples_per_waypoint", "confidence", "flight_time_s", "area_m", "target_m", "takeoff_m",
     "initial_waypoints_m", "coverage", "alpha",
 ]  # fmt: skip
@@ -91,13 +103,19 @@ tables = st.fixed_dictionaries(
     optional={
         "scenario": st.dictionaries(st.sampled_from(SCENARIO_KEYS), toml_values, max_size=4),
         "mission": st.dictionaries(
-            st.sampled_from(["estimator", "projection_samples", "relaxed_method", "score_ml", "solver_path", "x"]),
+            st.sampled_from(
+                ["estimator", "projection_samples", "relaxed_method", "score_ml", "solver_path", "x"]
+            ),
             toml_values,
             max_size=3,
         ),
         "planners": st.dictionaries(
             st.sampled_from(["alg1", "orbit", "crb", "nope"]),
-            st.dictionaries(st.sampled_from(["formulation", "radius_m", "c1", "max_iter", "bogus"]), toml_values, max_size=2),
+            st.dictionaries(
+                st.sampled_from(["formulation", "radius_m", "c1", "max_iter", "bogus"]),
+                toml_values,
+                max_size=2,
+            ),
             max_size=2,
         ),
         "sweep": st.dictionaries(
@@ -117,7 +135,10 @@ def test_toml_configs(capsys, doc):
         path = Path(tmp) / "c.toml"
         try:
             path.write_text(tomli_w.dumps(doc))
-        except (TypeError, ValueError):  # not representable in TOML (e.g. a NaN inside an array is fine, None is not)
+        except (
+            TypeError,
+            ValueError,
+        ):  # not representable in TOML (e.g. a NaN inside an array is fine, None is not)
             return
         _check(["scenario", "--config", str(path)], capsys)
         # a dry run validates the whole config, the sweep table and the grid, and flies nothing
@@ -144,7 +165,10 @@ def test_a_few_hostile_inputs_in_real_processes(tmp_path):
         path = tmp_path / "r.json"
         path.write_text(text)
         done = subprocess.run(
-            [sys.executable, "-m", "uavloc", "chebyshev", str(path)], capture_output=True, text=True, timeout=60
+            [sys.executable, "-m", "uavloc", "chebyshev", str(path)],
+            capture_output=True,
+            text=True,
+            timeout=60,
         )
         assert done.returncode == 2 and done.stderr.count("\n") == 1 and fragment in done.stderr, done.stderr
     cfg = tmp_path / "c.toml"

@@ -160,3 +160,50 @@ def test_scenario_out_refuses_to_overwrite(tmp_path, capsys):
     assert main(["scenario", "--out", str(out), "--force"]) == 0
     assert main(["scenario", "--out", str(tmp_path)]) == 2
     assert "is a directory" in capsys.readouterr().err
+
+
+def test_reproduce_limits_and_duplicate_schemes(capsys, tmp_path):
+    from uavloc.experiments.reproduce import MAX_SEEDS
+
+    for args, fragment in (
+        (["--seeds", str(MAX_SEEDS + 1)], f"--seeds {MAX_SEEDS + 1:,} is above the limit of {MAX_SEEDS:,}"),
+        (["--schemes", "alg1,alg2,alg1"], "--schemes lists 'alg1' more than once"),
+    ):
+        assert main(["reproduce", "--out", str(tmp_path / "o"), *args]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and fragment in err, err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_failing_output_keeps_the_others(tmp_path, capsys, monkeypatch):
+    import uavloc.experiments.plots as plots
+
+    cfg = tmp_path / "short.toml"
+    cfg.write_text('[scenario]\nnum_waypoints = 2\n\n[mission]\nestimator = "exact"\nscore_ml = false\n')
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "fig3_trajectories.png").write_text("an earlier run's figure")
+
+    def broken(*args, **kwargs):
+        raise ValueError("cannot draw this")
+
+    monkeypatch.setattr(plots, "trajectories_figure", broken)
+    code = main(["reproduce", "--config", str(cfg), "--out", str(out), "--seeds", "2", "--workers", "1"])
+    err = capsys.readouterr().err
+    assert code == 1 and err.count("\n") == 1
+    assert "could not produce fig3_trajectories.png (ValueError: cannot draw this)" in err
+    written = sorted(p.name for p in out.iterdir())
+    assert written == sorted(
+        [
+            "waypoints.csv",
+            "summary.json",
+            "fig2_region.png",
+            "fig4_errors.png",
+            "seeds.csv",
+            "fig5_seeds.png",
+            "claims.md",
+        ]
+    )  # the stale figure of an earlier run is gone, not passed off as this run's
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["not_produced"] == {"fig3_trajectories.png": "ValueError: cannot draw this"}
+    assert f"the {len(written)} other file(s) are in" in err

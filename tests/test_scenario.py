@@ -106,3 +106,40 @@ def test_cli_scenario_writes_loadable_toml(tmp_path, capsys):
     out = tmp_path / "paper.toml"
     assert main(["scenario", "--out", str(out)]) == 0
     assert Scenario.load_toml(out) == Scenario.paper()
+
+
+@pytest.mark.parametrize(
+    ("changes", "fragment"),
+    [
+        ({"num_waypoints": 201}, "num_waypoints (N) = 201 is above the limit of 200 waypoints"),
+        (
+            {"samples_per_waypoint": 100_001},
+            "samples_per_waypoint (M) = 100001 is above the limit of 100,000",
+        ),
+        ({"altitude_m": 1e300}, "altitude_m (h) = 1e+300 is outside the supported range [1e-09, 10000]"),
+        ({"altitude_m": 10**400}, "altitude_m (h) = 1000"),
+        ({"noise_power_dbm": 400.0}, "noise_power_dbm (sigma^2) = 400.0 is outside the supported range"),
+        ({"area_m": (6000.0, 10.0)}, "has a side above the limit of 5000 m"),
+        ({"transmit_power_w": 1e-9}, "the range noise eta d^2 at the far corner of the area is"),
+        ({"initial_waypoints_m": ((0.0, 50.0),) * 21}, "holds 21 waypoints; the limit is 20"),
+    ],
+)
+def test_limits_are_refused_in_one_line(paper, changes, fragment):
+    with pytest.raises(ScenarioError) as info:
+        paper.replace(**changes)
+    assert fragment in str(info.value) and "\n" not in str(info.value) and len(str(info.value)) < 400
+
+
+def test_limits_admit_their_edges(paper):
+    from uavloc.scenario import MAX_AREA_SIDE_M, MAX_SAMPLES, MAX_WAYPOINTS
+
+    edge = paper.replace(num_waypoints=MAX_WAYPOINTS, samples_per_waypoint=MAX_SAMPLES)
+    assert edge.num_annuli == MAX_WAYPOINTS + 3 and math.isfinite(edge.t_quantile)
+    wide = paper.replace(area_m=(MAX_AREA_SIDE_M, MAX_AREA_SIDE_M), transmit_power_w=50.0)
+    assert wide.area_m == (MAX_AREA_SIDE_M, MAX_AREA_SIDE_M)
+
+
+def test_unknown_keys_message_stays_short():
+    with pytest.raises(ScenarioError) as info:
+        Scenario.from_dict({f"k{i}": 1 for i in range(1000)})
+    assert "and 997 more" in str(info.value) and len(str(info.value)) < 600

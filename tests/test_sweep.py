@@ -292,3 +292,120 @@ def test_config_values_of_the_wrong_type(tmp_path, capsys, toml, fragment):
     assert main(args) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and fragment in err, err
+
+
+def test_random_targets_drawn_in_blocks_equal_one_draw():
+    from uavloc.experiments import sweep as sweep_mod
+
+    spec = SweepSpec(planners=("orbit",), targets=10_000, seeds=1, seed=9)
+    base = RunConfig().scenario
+    drawn = list(sweep_mod._targets(base, spec))
+    rng = np.random.default_rng(np.random.SeedSequence([9, int(base.digest(), 16)]))
+    once = rng.uniform(0.0, 1.0, (10_000, 2)) * np.asarray(base.area_m)
+    assert len(drawn) == 10_000 > sweep_mod._BLOCK
+    assert drawn == [tuple(float(v) for v in row) for row in once]  # the same targets as one draw
+
+
+def test_enumeration_streams_and_memory_does_not_grow_with_the_sweep(tmp_path):
+    import itertools
+    import tracemalloc
+
+    from uavloc.experiments.sweep import MAX_EPISODES, count_finished
+
+    huge = SweepSpec(planners=("orbit", "lawnmower"), targets=100_000, seeds=50, seed=1)
+    assert huge.size == MAX_EPISODES
+    t0 = time.perf_counter()
+    first = list(itertools.islice(episodes(RunConfig(), huge), 5))
+    assert len(first) == 5 and time.perf_counter() - t0 < 5  # no grid built first
+    spec = SweepSpec(planners=("orbit",), targets=2_000, seeds=20, seed=1)
+    with Store(tmp_path / "m.db") as store:
+        tracemalloc.start()
+        count = sum(1 for _ in episodes(RunConfig(), spec))
+        finished = count_finished(store, RunConfig(), spec)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    assert count == spec.size == 40_000 and finished == 0
+    assert peak < 8 * 2**20, f"{peak / 2**20:.1f} MiB for 40,000 episodes"
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (["--targets", "100000000"], "targets = 100,000,000 is above the limit of 100,000"),
+        (["--seeds", "1000000"], "seeds = 1,000,000 is above the limit of 100,000"),
+        (
+            ["--planners", "orbit,lawnmower", "--targets", "100000", "--seeds", "200"],
+            "the sweep has 40,000,000 episodes; the limit is 10,000,000",
+        ),
+        (["--planners", "orbit,orbit"], "planners lists 'orbit' more than once"),
+    ],
+)
+def test_sweep_limits_are_refused_at_once(tmp_path, capsys, args, fragment):
+    t0 = time.perf_counter()
+    assert main(["sweep", "--db", str(tmp_path / "never.db"), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and fragment in err, err
+    assert time.perf_counter() - t0 < 5 and not (tmp_path / "never.db").exists()
+
+
+@pytest.mark.parametrize(
+    ("toml", "fragment"),
+    [
+        ("[sweep.grid]\nconfidence = [0.9, 0.9]\n", "confidence lists a value more than once"),
+        (
+            "[sweep.grid]\n"
+            + "\n".join(
+                f"{k} = [{', '.join(str(v) for v in vals)}]"
+                for k, vals in (
+                    ("confidence", [0.5 + i / 100 for i in range(40)]),
+                    ("samples_per_waypoint", list(range(2, 42))),
+                    ("num_waypoints", list(range(1, 11))),
+                )
+            )
+            + "\n",
+            "[sweep.grid] makes 16,000 scenarios; the limit is 10,000",
+        ),
+        (
+            "[sweep]\ntargets = [[1.0, 2.0], [1.0, 2.0]]\n",
+            "targets lists the same [x, y] point more than once",
+        ),
+    ],
+)
+def test_grid_limits(tmp_path, capsys, toml, fragment):
+    cfg = tmp_path / "g.toml"
+    cfg.write_text(toml)
+    assert (
+        main(["sweep", str(cfg), "--db", str(tmp_path / "never.db"), "--planners", "orbit", "--seeds", "1"])
+        == 2
+    )
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and fragment in err, err
+
+
+def test_dry_run_counts_without_flying_or_creating(tmp_path, capsys):
+    cfg = tmp_path / "t.toml"
+    cfg.write_text(TINY)
+    db = tmp_path / "d.db"
+    assert main(["sweep", str(cfg), "--db", str(db), "--dry-run", "--workers", "1"]) == 0
+    assert (
+        capsys.readouterr().out
+        == f"12 episode(s) in the sweep; 0 already in {db}; 12 to fly on 1 local worker(s)\n"
+    )
+    assert not db.exists()
+    assert main(["sweep", str(cfg), "--db", str(db), "--workers", "1", "--seeds", "1"]) == 0
+    capsys.readouterr()
+    assert main(["sweep", str(cfg), "--db", str(db), "--dry-run", "--workers", "1"]) == 0
+    assert "12 episode(s) in the sweep; 6 already in" in capsys.readouterr().out
+
+
+def test_progress_goes_to_stderr_and_stdout_holds_only_results(tmp_path):
+    cfg = tmp_path / "t.toml"
+    cfg.write_text(TINY)
+    done = subprocess.run(
+        [sys.executable, "-m", "uavloc", "sweep", str(cfg), "--db", str(tmp_path / "p.db"), "--workers", "1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0 and done.stderr == ""  # no terminal: no bar at all
+    assert done.stdout.count("\n") == 1 and done.stdout.startswith("12 episode(s) flown on 1 local worker(s)")
