@@ -15,6 +15,12 @@ def single_threaded_blas() -> None:
     """
     global _BLAS_LIMITED
     if not _BLAS_LIMITED:
+        import os
+
+        # BLAS libraries loaded later (numpy and scipy are imported lazily) read these at load
+        # time, and spawned worker processes inherit them; threadpoolctl limits those loaded now.
+        for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ.setdefault(name, "1")
         from threadpoolctl import threadpool_limits
 
         threadpool_limits(limits=1, user_api="blas")
