@@ -399,3 +399,10 @@ def test_interrupt_inside_a_command_is_one_line(monkeypatch, capsys):
     monkeypatch.setattr(io_mod, "solve_request", interrupted)
     code, _, err = run(capsys, "chebyshev", EXAMPLES / "region.json")
     assert code == 130 and err == "error: interrupted\n"
+
+
+def test_nul_byte_in_an_argument(capsys):
+    for args in (["chebyshev", "a\0b"], ["sweep", "--db", "x\0.db", "--dry-run"], ["report", "d\0b"]):
+        code, _, err = run(capsys, *args)
+        assert code == 2
+        one_line(err, "contains a NUL byte")

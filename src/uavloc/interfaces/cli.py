@@ -571,6 +571,10 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else list(argv)
     if not args:
         args = ["--help"]
+    bad = next((a for a in args if "\0" in a), None)
+    if bad is not None:  # only possible in-process: an OS argument cannot hold one
+        _error_line(f"error: the argument {bad!r} contains a NUL byte")
+        return 2
     try:
         from uavloc.runtime import single_threaded_blas
 
