@@ -28,9 +28,10 @@ def _sweep_cmd(cfg, db, targets, workers=1, planners="orbit,lawnmower"):
 @pytest.mark.slow
 def test_report_in_a_loop_against_a_live_sweep(tmp_path, capsys):
     cfg = tmp_path / "c.toml"
-    cfg.write_text(CONFIG.replace("num_waypoints = 3", "num_waypoints = 6"))
+    # Long enough (alg1's ACO, N = 10: several seconds) for reports to run while it writes.
+    cfg.write_text(CONFIG.replace("num_waypoints = 3", "num_waypoints = 10"))
     db = tmp_path / "live.db"
-    cmd = _sweep_cmd(cfg, db, 16, workers=2, planners="orbit,baseline2")
+    cmd = _sweep_cmd(cfg, db, 16, workers=2, planners="orbit,alg1")
     sweep = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     reports = 0
     deadline = time.time() + 240
