@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from uavloc.interfaces.chebyshev_io import MAX_ABS_M, parse_request, solve_request
 from uavloc.interfaces.cli import main
 from uavloc.region import ConfidenceRegion, chebyshev_circle, relaxed_fast
 from uavloc.scenario import Scenario
@@ -95,6 +96,7 @@ BAD = [
     ('{"waypoints": [[0, "a"]], "inner": [0], "outer": [1]}', '"waypoints"[0] must be a number'),
     ('{"waypoints": [[0, 1, 2]], "inner": [0], "outer": [1]}', '"waypoints"[0] must be a pair of numbers'),
     ('{"waypoints": [[0, 0]], "inner": [0], "outer": [1e12]}', "beyond the supported"),
+    ('{"waypoints": [[1.5e6, 0]], "inner": [0], "outer": [1]}', "beyond the supported +-1e+06 m"),
     ('{"waypoints": [[0, 0]], "inner": [0], "outer": [' + "9" * 400 + "]}", "too large a number"),
     ("[" * 100000 + "]" * 100000, "nested too deeply"),
     ('{"waypoints": [[0, 0]]}', 'needs "inner" and "outer"'),
@@ -257,3 +259,50 @@ def test_version_and_whole_summaries(capsys):
         first = " ".join(info.callback.__doc__.strip().split("\n\n")[0].split())
         assert f"{name} {first}" in listing, (name, first, listing)  # the whole first paragraph
         assert not first.endswith("...")
+
+
+#: Bearings of the five annuli of the certification regions, degrees.
+_BEARINGS_DEG = (0.0, 90.0, 45.0, 135.0, 200.0)
+
+
+def _strip_polygon_radius(width_m):
+    """Chebyshev radius of five straight strips ``|x . n_k| <= w / 2``: their polygon's vertices' circle."""
+    from itertools import combinations
+
+    from uavloc.region.enclosing import minimum_enclosing_circle
+
+    n = np.array([[math.cos(math.radians(b)), math.sin(math.radians(b))] for b in _BEARINGS_DEG])
+    half = width_m / 2
+    vertices = []
+    for i, j in combinations(range(len(n)), 2):
+        for a in (-half, half):
+            for b in (-half, half):
+                v = np.linalg.solve(np.array([n[i], n[j]]), [a, b])
+                if np.all(np.abs(n @ v) <= half + 1e-12):
+                    vertices.append(tuple(v))
+    return minimum_enclosing_circle(vertices)[2]
+
+
+@pytest.mark.parametrize("radius_m", [1e4, 1e5, 5e5, 9.9e5])
+def test_certified_near_the_coordinate_limit(radius_m):
+    """Five 1 m annuli of radius D around a point near the +-1e6 m limit: the exact radius and its
+    lower bound equal those of the same region at the origin to 1e-9 m, and both equal the straight
+    strips' polygon (an independent computation) to within the annuli's curvature, 0.01 / D m."""
+    target = np.array([MAX_ABS_M - radius_m, -(MAX_ABS_M - radius_m)])
+    bearings = np.radians(_BEARINGS_DEG)
+    offsets = radius_m * np.stack([np.cos(bearings), np.sin(bearings)], axis=1)
+    request = {
+        "waypoints": (target + offsets).tolist(),
+        "inner": [radius_m - 0.5] * 5,
+        "outer": [radius_m + 0.5] * 5,
+    }
+    far = solve_request(parse_request(json.loads(json.dumps(request))))["exact"]
+    assert max(abs(v) for p in request["waypoints"] for v in p) <= MAX_ABS_M  # accepted, near the limit
+    near = chebyshev_circle(ConfidenceRegion(offsets, np.full(5, radius_m - 0.5), np.full(5, radius_m + 0.5)))
+    assert far["radius"] == pytest.approx(near.radius_m, abs=1e-9)
+    assert far["lower_bound"] == pytest.approx(near.lower_bound_m, abs=1e-9)
+    assert far["lower_bound"] <= far["radius"]
+    strips = _strip_polygon_radius(1.0)
+    for value in (far["radius"], far["lower_bound"]):
+        assert value == pytest.approx(strips, abs=0.01 / radius_m + 1e-9)
+    assert math.dist(far["center"], target) <= strips + 1e-6  # the circle sits on the target's region

@@ -45,9 +45,11 @@ def _reject_constant(name: str) -> float:
     raise InputError(f"{name} is not a number JSON allows (NaN and infinities are rejected)")
 
 
-#: Largest coordinate or radius accepted, metres: far beyond any flight, small enough that squared
-#: radii stay exact in float64 arithmetic.
-MAX_ABS_M = 1e9
+#: Largest coordinate or radius accepted, metres: a thousand kilometres, far beyond any flight.
+#: The geometry's tolerance is 1e-9 of the region's size (its largest radius or spread), so up to
+#: here the exact radius and its lower bound are certified to better than 1e-8 m on regions of
+#: metres (tests/test_cli_chebyshev.py); at 1e8 m radii the tolerance alone would be 0.1 m.
+MAX_ABS_M = 1e6
 
 #: Most annuli in one request: the exact circle's work grows as K^2 (about 2 s for 1,000
 #: annuli of one tight region, 8 s for 2,000; docs/limits.md).
