@@ -41,7 +41,7 @@ def test_report_in_a_loop_against_a_live_sweep(tmp_path, capsys):
                 time.sleep(0.05)
                 continue
             out = tmp_path / f"rep{reports % 2}"
-            code = main(["report", str(db), "--out", str(out)])
+            code = main(["report", str(db), "--out", str(out), "--no-teleport"])
             stdout, err = capsys.readouterr()
             if code == 2 and "holds no finished episodes" in err:
                 continue

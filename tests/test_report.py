@@ -6,10 +6,14 @@ import math
 import numpy as np
 import pytest
 
+from uavloc.experiments.limits import teleport_radius_m
 from uavloc.experiments.report import build_report, summarize, wilson
 from uavloc.experiments.store import WAYPOINT_FIELDS, EpisodeResult, Store
+from uavloc.experiments.sweep import episodes, load_sweep
 from uavloc.interfaces.cli import main
+from uavloc.mission import MissionSettings
 from uavloc.scenario import Scenario
+from uavloc.settings import read_toml
 
 SC = Scenario.paper().replace(num_waypoints=2)
 NS = [-2, -1, 0, 1, 2]
@@ -138,3 +142,62 @@ def test_report_cli_errors(tmp_path, capsys):
         pass
     assert main(["report", str(tmp_path / "empty.db"), "--out", str(tmp_path / "o")]) == 2
     assert "holds no finished episodes" in capsys.readouterr().err
+
+
+STUDY = """
+[sweep]
+planners = ["exact", "orbit", "oracle-ring"]
+targets = 5
+seeds = 1
+seed = 31
+
+[scenario]
+num_waypoints = 5
+altitude_m = 80.0
+confidence = 0.95
+
+[mission]
+estimator = "exact"
+score_ml = false
+"""
+
+
+def test_leaderboard_pairs_episodes_and_flies_the_teleport_bound_on_their_noise(tmp_path, capsys):
+    """leaderboard.csv against the episodes and a teleport bound flown here from the sweep's own
+    episodes: the report rebuilds each episode's random streams from the database alone."""
+    cfg, db, out = tmp_path / "study.toml", tmp_path / "study.db", tmp_path / "rep"
+    cfg.write_text(STUDY)
+    assert main(["sweep", str(cfg), "--db", str(db), "--workers", "1"]) == 0
+    assert main(["report", str(db), "--out", str(out)]) == 0
+    capsys.readouterr()
+    config, spec = load_sweep(read_toml(cfg), str(cfg), {})
+    settings = MissionSettings(estimator="exact", score_ml=False)
+    teleport = {
+        (e.scenario.target_m, e.seed): teleport_radius_m(e.scenario, e.seed_sequence(), settings)
+        for e in episodes(config, spec)
+        if e.planner == "orbit"
+    }
+    finals = {}
+    for r in csv.DictReader((out / "episodes.csv").open()):
+        key = ((float(r["target_x"]), float(r["target_y"])), int(r["seed"]))
+        finals.setdefault(r["planner"], {})[key] = float(r["final_R_exact"])
+    assert set(finals["orbit"]) == set(teleport)
+    board = {r["planner"]: r for r in csv.DictReader((out / "leaderboard.csv").open())}
+    assert set(board) == {"exact", "orbit", "oracle-ring"}
+    for planner, mine in finals.items():
+        row = board[planner]
+        ok = [k for k in mine if math.isfinite(mine[k]) and math.isfinite(teleport[k])]
+        assert float(row["ratio_to_teleport"]) == pytest.approx(
+            np.median([mine[k] / teleport[k] for k in ok])
+        )
+        for ref in ("exact", "orbit", "oracle-ring"):
+            if ref == planner:
+                assert row[f"wins_vs_{ref}"] == ""
+                continue
+            pairs = [(mine[k], finals[ref][k]) for k in mine if math.isfinite(mine[k] + finals[ref][k])]
+            assert float(row[f"wins_vs_{ref}"]) == pytest.approx(np.mean([a < b for a, b in pairs]))
+        own = [v for v in mine.values() if math.isfinite(v)]  # empty final regions left out
+        assert float(row["median_R_exact"]) == pytest.approx(np.median(own))
+    text = (out / "report.md").read_text()
+    assert "## Leaderboard" in text and "teleport bound's median" in text
+    assert (out / "fig_trajectories.png").stat().st_size > 5000

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from uavloc.experiments.config import load_config
-from uavloc.experiments.reproduce import CSV_COLUMNS, reproduce
+from uavloc.experiments.reproduce import CSV_COLUMNS, PAPER_SCHEMES, SCHEMES, reproduce
 from uavloc.interfaces.cli import main
 from uavloc.region import ConfidenceRegion, chebyshev_circle, relaxed_fast
 from uavloc.scenario import Scenario
@@ -38,7 +38,8 @@ def test_files_and_csv_contract(paper_run):
     assert lines[0] == PAPER_COLUMNS == ",".join(CSV_COLUMNS)
     rows = list(csv.DictReader(lines))
     sc = Scenario.paper()
-    for scheme in ("baseline1", "alg1", "alg2", "baseline2"):
+    assert list(dict.fromkeys(r["scheme"] for r in rows)) == [*PAPER_SCHEMES, "exact"]  # the default
+    for scheme in SCHEMES:
         mine = [r for r in rows if r["scheme"] == scheme]
         assert [int(r["n"]) for r in mine] == list(range(-(sc.num_initial - 1), sc.num_waypoints + 1))
         assert all(r["covered"] in ("0", "1") for r in mine)
@@ -47,7 +48,7 @@ def test_files_and_csv_contract(paper_run):
 
 def test_csv_radii_recompute_from_its_own_annuli(paper_run):
     rows = list(csv.DictReader((paper_run / "waypoints.csv").open()))
-    for scheme in ("baseline1", "alg1", "alg2", "baseline2"):
+    for scheme in SCHEMES:
         mine = [r for r in rows if r["scheme"] == scheme]
         assert len(mine) == Scenario.paper().num_annuli
         for i, row in enumerate(mine):
@@ -86,9 +87,9 @@ def test_multi_seed_run_with_config(tmp_path):
     summary = reproduce(load_config(cfg), tmp_path / "out", seed=1, seeds=3, workers=1)
     seeds_csv = (tmp_path / "out" / "seeds.csv").read_text().splitlines()
     assert seeds_csv[0] == "scheme,seed,n,x,y,R_relaxed,R_exact,err,covered,solve_ms"
-    assert len(seeds_csv) == 1 + 4 * 3 * (3 + 3)
+    assert len(seeds_csv) == 1 + len(SCHEMES) * 3 * (3 + 3)
     assert (tmp_path / "out" / "fig5_seeds.png").exists()
-    assert set(summary["seeds"]["final"]) == {"baseline1", "alg1", "alg2", "baseline2"}
+    assert set(summary["seeds"]["final"]) == set(SCHEMES)
     assert summary["config"]["planners"] == {"alg1": {"formulation": "direct"}}
 
 

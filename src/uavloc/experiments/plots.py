@@ -17,7 +17,7 @@ from matplotlib.patches import Circle as CirclePatch
 from matplotlib.ticker import MaxNLocator
 
 from uavloc.mission import MissionResult
-from uavloc.region import RegionSummary
+from uavloc.region import ConfidenceRegion, RegionSummary, chebyshev_circle
 
 SCHEME_STYLE = {
     "baseline1": ("Baseline 1 (offline, target known)", "tab:green", "s"),
@@ -27,6 +27,8 @@ SCHEME_STYLE = {
     "crb": ("Approximate CRB [9]", "tab:purple", "D"),
     "orbit": ("Orbit", "tab:brown", "P"),
     "lawnmower": ("Lawnmower", "tab:gray", "X"),
+    "exact": ("Exact (recommended online)", "tab:cyan", "*"),
+    "oracle-ring": ("Oracle ring (target known)", "tab:olive", "h"),
 }
 
 
@@ -321,3 +323,69 @@ def report_figures(out: Path, groups, labels, stat_table, coverage_of, finals) -
     fig.savefig(out / "fig_coverage.png", dpi=120)
     files.append("fig_coverage.png")
     return files
+
+
+def typical_tracks_figure(
+    path: Path,
+    tracks: Sequence[tuple[str, str, np.ndarray, ConfidenceRegion]],
+    target: np.ndarray,
+    area_m: tuple[float, float],
+) -> Path:
+    """Trajectories of planners on one episode (top) and their final regions, zoomed (bottom).
+
+    ``tracks`` holds ``(planner, title, waypoints, final region)`` per panel; the waypoints include
+    the initial ones. The zoom is centred on the target and shows every final region at one scale.
+    """
+    fig, axes = _subplots(2, len(tracks), figsize=(5.2 * len(tracks), 10.0), squeeze=False)
+    circles = [chebyshev_circle(region) for *_, region in tracks]
+    half = 1.8 * max((c.radius_m for c in circles if c is not None and np.isfinite(c.radius_m)), default=1.0)
+    lo, hi = target - half, target + half
+    xs, ys = np.linspace(lo[0], hi[0], 400), np.linspace(lo[1], hi[1], 400)
+    grid = np.stack(np.meshgrid(xs, ys), axis=-1)
+    for col, ((planner, title, waypoints, region), circle) in enumerate(zip(tracks, circles, strict=True)):
+        _, color, marker = style(planner)
+        top, bottom = axes[0, col], axes[1, col]
+        top.plot(waypoints[:, 0], waypoints[:, 1], color=color, marker=marker, ms=5, lw=1.3)
+        top.plot(*waypoints[0], marker="o", ms=8, color="k", ls="none", label="take-off")
+        top.plot(*target, marker="*", ms=15, color="gold", mec="k", ls="none", label="target")
+        top.set_xlim(-20, area_m[0] + 20)
+        top.set_ylim(-20, area_m[1] + 20)
+        top.set_aspect("equal")
+        top.set_title(title, fontsize=10)
+        top.set_xlabel("x (m)")
+        top.set_ylabel("y (m)")
+        top.grid(alpha=0.3)
+        top.legend(loc="upper left", fontsize=8)
+        inside = region.contains(grid)
+        bottom.imshow(
+            np.where(inside, 1.0, np.nan),
+            extent=(lo[0], hi[0], lo[1], hi[1]),
+            origin="lower",
+            cmap="Blues",
+            vmin=0,
+            vmax=1.6,
+            interpolation="nearest",
+        )
+        if circle is not None and np.isfinite(circle.radius_m):
+            bottom.add_patch(
+                CirclePatch(
+                    circle.center_m,
+                    circle.radius_m,
+                    fill=False,
+                    lw=1.6,
+                    color=color,
+                    label=f"exact circle, R = {circle.radius_m:.3g} m",
+                )
+            )
+        bottom.plot(*target, marker="*", ms=13, color="gold", mec="k", ls="none", label="target")
+        bottom.set_xlim(lo[0], hi[0])
+        bottom.set_ylim(lo[1], hi[1])
+        bottom.set_aspect("equal")
+        zoom = "final region S_N (zoom)" if circle is not None else "final region: empty"
+        bottom.set_title(zoom, fontsize=10)
+        bottom.set_xlabel("x (m)")
+        bottom.set_ylabel("y (m)")
+        bottom.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return path

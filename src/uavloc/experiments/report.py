@@ -15,10 +15,15 @@ Episodes of different root seeds or settings are never pooled: a row is one plan
 family, one root seed and one set of settings. Empty regions and targets outside the region are
 counted per row; an empty region has no radius and is left out of the radius statistics.
 
+It opens with the leaderboard (:mod:`uavloc.experiments.leaderboard`): every planner on the
+final exact radius, its distance to the ``teleport`` bound flown here for each episode, and
+paired win rates.
+
 Files: ``report.md``, ``episodes.csv`` (one row per episode, sorted by planner, target and seed;
 columns ``planner,seed,target_x,target_y,final_err,final_R_relaxed,final_R_exact,covered``),
-``waypoint_stats.csv``, ``coverage.csv``, ``accuracy.csv``, and the figures ``fig_errors.png``,
-``fig_final_boxplots.png``, ``fig_coverage.png``.
+``waypoint_stats.csv``, ``coverage.csv``, ``accuracy.csv``, ``leaderboard.csv``, and the figures
+``fig_errors.png``, ``fig_final_boxplots.png``, ``fig_coverage.png`` and ``fig_trajectories.png``
+(a typical episode of the best online planner beside the orbit's on the same target and noise).
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from uavloc.experiments import leaderboard
 from uavloc.experiments.columns import EPISODE_COLUMNS, EPISODES_CSV, names
 from uavloc.experiments.store import Store
 from uavloc.scenario import Scenario
@@ -147,21 +153,26 @@ OUTPUTS = (
     "waypoint_stats.csv",
     "coverage.csv",
     "accuracy.csv",
+    "leaderboard.csv",
     "fig_errors.png",
     "fig_final_boxplots.png",
     "fig_coverage.png",
+    "fig_trajectories.png",
 )
 
 #: Waypoint columns the report reads, after ``(episode, planner)``.
-_WAYPOINT_READ = ("n", *METRICS, "covered", "solve_ms", "empty")
+_WAYPOINT_READ = ("n", *METRICS, "covered", "solve_ms", "empty", "x", "y", "inner", "outer")
 
 
-def build_report(db: Path, out: Path, accuracy_m: float = 1.0, seed: int = 0) -> dict[str, Any]:
+def build_report(
+    db: Path, out: Path, accuracy_m: float = 1.0, seed: int = 0, teleport: bool = True
+) -> dict[str, Any]:
     """Compute every statistic of the study in ``db`` and write the report into ``out`` (all at once).
 
     The database is read in one transaction, so a sweep writing it meanwhile cannot make the
     episodes and their waypoints disagree. If one output cannot be produced, the others are
-    still written and :class:`~uavloc.errors.IncompleteOutputError` says which is missing.
+    still written and :class:`~uavloc.errors.IncompleteOutputError` says which is missing. With
+    ``teleport``, the teleport bound is flown for every episode key (about 20 ms each).
     """
     from uavloc.experiments.outdir import output_dir
 
@@ -173,7 +184,8 @@ def build_report(db: Path, out: Path, accuracy_m: float = 1.0, seed: int = 0) ->
 
         raise InputError(f"{db} holds no finished episodes")
     with output_dir(out, OUTPUTS) as outputs:
-        info = _write_report(db, outputs, eps, wrows, accuracy_m, seed)
+        bounds = leaderboard.teleport_bounds(eps) if teleport else {}
+        info = _write_report(db, outputs, eps, wrows, accuracy_m, seed, bounds)
     return info
 
 
@@ -197,8 +209,9 @@ def _write_report(
     wrows: list[tuple[Any, ...]],
     accuracy_m: float,
     seed: int,
+    teleport: dict[leaderboard.PairKey, float],
 ) -> dict[str, Any]:
-    from uavloc.experiments.plots import report_figures
+    from uavloc.experiments.plots import report_figures, typical_tracks_figure
 
     rng = np.random.default_rng(seed)
     fam_of = {e["id"]: _family(e) for e in eps}
@@ -335,8 +348,37 @@ def _write_report(
         lambda d: report_figures(d, groups, labels, stat_table, coverage_of, finals),
         "the figures",
     )
+    board = leaderboard.standings(
+        eps,
+        fam_of,
+        teleport,
+        {g: stat_table[(*g, "R_exact")][max(stat_table[(*g, "R_exact")])] for g in groups},
+        {g: (acc_of[(*g, "R_exact")][6], acc_of[(*g, "R_exact")][5]) for g in groups},
+        timing,
+    )
+    outputs.make(
+        ["leaderboard.csv"],
+        lambda _d: write_csv("leaderboard.csv", leaderboard.CSV_HEADER, leaderboard.csv_rows(board, labels)),
+    )
+    shown = _typical_tracks(eps, fam_of, per_episode, board)
+    tracks = outputs.make(
+        ["fig_trajectories.png"],
+        lambda d: [typical_tracks_figure(d / "fig_trajectories.png", *shown).name] if shown else [],
+        "the trajectory figure",
+    )
     md = _markdown(
-        db, eps, groups, labels, stat_table, coverage_of, acc_of, timing, accuracy_m, figures or [], counts
+        db,
+        eps,
+        groups,
+        labels,
+        stat_table,
+        coverage_of,
+        acc_of,
+        timing,
+        accuracy_m,
+        [*(figures or []), *(tracks or [])],
+        counts,
+        leaderboard.markdown(board, lambda g: _name(labels, g), teleport, accuracy_m) if teleport else [],
     )
     outputs.make(["report.md"], lambda d: (d / "report.md").write_text(md, encoding="utf-8"))
     return {
@@ -346,6 +388,49 @@ def _write_report(
         "empty_final": sum(g.empty_final for g in counts.values()),
         "outside_final": sum(g.outside_final for g in counts.values()),
     }
+
+
+def _typical_tracks(eps, fam_of, per_episode, board) -> tuple[Any, ...] | None:
+    """The trajectory figure's arguments, or None if no online planner has a final region.
+
+    The best online planner's episode nearest its median final radius, beside the orbit's (or the
+    next online planner's) on the same target and noise.
+    """
+    from uavloc.region import ConfidenceRegion
+
+    online = [r for r in board if r.group[0] not in ("baseline1", "oracle-ring") and r.finite]
+    if not online:
+        return None
+    best = online[0].group
+    other = next((r.group for r in online if r.group[0] == "orbit" and r.group != best), None)
+    other = other or next((r.group for r in online if r.group != best), None)
+    by_key = {(e["planner"], fam_of[e["id"]], leaderboard.pair_key(e)): e for e in eps}
+    keys = [
+        k
+        for (p, f, k), e in by_key.items()
+        if (p, f) == best and e["final_R_exact"] is not None and (other is None or (*other, k) in by_key)
+    ]
+    if not keys:
+        return None
+    median = online[0].median_m
+    key = min(keys, key=lambda k: (abs(by_key[(*best, k)]["final_R_exact"] - median), k))
+    tracks = []
+    for group in (best, other) if other else (best,):
+        e = by_key[(*group, key)]
+        rows = sorted(per_episode[e["id"]], key=lambda r: r[2])
+        w = np.array([[r[-4], r[-3]] for r in rows], dtype=float)
+        inner = np.array([0.0 if r[-2] is None else r[-2] for r in rows], dtype=float)
+        outer = np.array([math.inf if r[-1] is None else r[-1] for r in rows], dtype=float)
+        final = e["final_R_exact"]
+        title = f"{group[0]}: final R_exact = {final:.3g} m" if final is not None else f"{group[0]}: empty"
+        tracks.append((group[0], title, w, ConfidenceRegion(w, inner, outer)))
+    e = by_key[(*best, key)]
+    target = np.array([e["target_x"], e["target_y"]], dtype=float)
+    return tracks, target, tuple(e["params"]["area_m"])
+
+
+def _name(labels: dict[tuple[str, str], str], group: tuple[str, str]) -> str:
+    return f"{group[0]} ({labels[group]})" if labels[group] else group[0]
 
 
 def _episodes_csv(eps: list[dict[str, Any]], path: Path) -> None:
@@ -371,9 +456,9 @@ def _fmt(x: float) -> str:
 
 
 def _markdown(
-    db, eps, groups, labels, stat_table, coverage_of, acc_of, timing, accuracy_m, figures, counts
+    db, eps, groups, labels, stat_table, coverage_of, acc_of, timing, accuracy_m, figures, counts, board
 ) -> str:
-    name = lambda p, f: f"{p} ({labels[(p, f)]})" if labels[(p, f)] else p  # noqa: E731
+    name = lambda p, f: _name(labels, (p, f))  # noqa: E731
     seeds = sorted({e["root_seed"] for e in eps})
     lines = [
         f"# Study report: `{db}`",
@@ -385,6 +470,8 @@ def _markdown(
         "that differ in any of these are never pooled, and the label in brackets says what differs. "
         f"Root seeds in the study: {', '.join(str(s) for s in seeds)}.",
         "",
+        *board,
+        *([""] if board else []),
         "## Empty regions and misses",
         "",
         "An empty region (intervals that do not intersect) has no radius: it is left out of the radius "

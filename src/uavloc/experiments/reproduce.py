@@ -1,6 +1,7 @@
 """``uavloc reproduce``: the paper's Sec. V simulation for its four schemes, on one seed (and more).
 
-Every scheme flies the same scenario on the same seed: the same initial measurements and the
+By default the recommended online planner, ``exact``, flies beside the paper's four schemes
+(:data:`SCHEMES`); the claims of Sec. V are judged among the paper's schemes only. Every scheme flies the same scenario on the same seed: the same initial measurements and the
 same standardized noise at every waypoint index. Written into the output directory:
 
 * ``waypoints.csv``: ``scheme,n,x,y,inner,outer,R_relaxed,R_exact,est_x,est_y,err,covered,status,solve_ms``,
@@ -40,7 +41,10 @@ from uavloc.experiments.outdir import Outputs, output_dir
 from uavloc.experiments.parallel import imap_unordered, worker_count
 from uavloc.mission import MissionResult, WaypointRecord, fly
 
-SCHEMES: tuple[str, ...] = ("baseline1", "alg1", "alg2", "baseline2")
+#: The paper's schemes: Baseline 1, Algorithm 1, Algorithm 2, Baseline 2.
+PAPER_SCHEMES: tuple[str, ...] = ("baseline1", "alg1", "alg2", "baseline2")
+#: What ``uavloc reproduce`` flies by default: the paper's schemes and the recommended online planner.
+SCHEMES: tuple[str, ...] = (*PAPER_SCHEMES, "exact")
 #: Most seeds of one reproduction (docs/limits.md): all their rows are held in memory for the
 #: statistics (about 0.1 MB per seed for the four schemes).
 MAX_SEEDS = 1_000

@@ -217,7 +217,10 @@ def reproduce(
     workers: Annotated[int, typer.Option(help="Worker processes for --seeds (default: all cores).")] = 0,
     schemes: Annotated[
         str | None,
-        typer.Option(help="Comma-separated planners to fly (default: the paper's four; plugins by name)."),
+        typer.Option(
+            help="Comma-separated planners to fly (default: the paper's four and the recommended 'exact'; "
+            "plugins by name)."
+        ),
     ] = None,
     solver_path: Annotated[
         str | None, typer.Option(help="'fast' (default) or 'reference': the cvxpy formulation of every step.")
@@ -225,9 +228,10 @@ def reproduce(
 ) -> None:
     """The main job: the paper's Sec. V simulation, figures and claims.
 
-    Flies Baseline 1, Algorithm 1, Algorithm 2 and Baseline 2 in the scenario of Table I on one
-    seed and writes waypoints.csv, summary.json and the paper's Fig. 2-4; with --seeds, also
-    seeds.csv, fig5_seeds.png and claims.md over many seeds.
+    Flies Baseline 1, Algorithm 1, Algorithm 2 and Baseline 2, and the recommended online planner
+    'exact' beside them, in the scenario of Table I on one seed, and writes waypoints.csv,
+    summary.json and the paper's Fig. 2-4; with --seeds, also seeds.csv, fig5_seeds.png and
+    claims.md over many seeds.
     """
     import time
 
@@ -425,19 +429,26 @@ def report(
     out: Annotated[str, typer.Option(help="Output directory.")] = "results/report",
     accuracy: Annotated[float, typer.Option(help="Accuracy for 'waypoints needed', metres.")] = 1.0,
     seed: Annotated[int, typer.Option(help="Seed of the bootstrap resampling.")] = 0,
+    teleport: Annotated[
+        bool,
+        typer.Option(
+            "--teleport/--no-teleport",
+            help="Fly the teleport bound of every episode for the leaderboard (about 20 ms each).",
+        ),
+    ] = True,
 ) -> None:
     """Statistics of a study database: report.md, CSVs and figures.
 
     Reads the database in one transaction (a consistent snapshot, also while a sweep writes it),
-    and writes report.md, episodes.csv, waypoint_stats.csv, coverage.csv, accuracy.csv and three
-    figures.
+    and writes report.md (opening with the leaderboard), episodes.csv, waypoint_stats.csv,
+    coverage.csv, accuracy.csv, leaderboard.csv and four figures.
     """
     from uavloc.experiments.report import build_report
 
     if not (0 < accuracy < math.inf):
         raise InputError(f"--accuracy must be a positive number of metres, got {accuracy}")
     _check_seed("--seed", seed)
-    info = build_report(db, _out_dir(out), accuracy, seed)
+    info = build_report(db, _out_dir(out), accuracy, seed, teleport)
     print(f"wrote {out}/report.md and {len(info['files']) - 1} more files from {info['episodes']} episodes")
 
 

@@ -1,0 +1,278 @@
+"""The study's leaderboard: every planner on the final exact radius, against the others and the limit.
+
+Per planner (and scenario family, as in the rest of the report):
+
+* the median final exact radius with its 95% bootstrap interval (empty final regions left out);
+* its distance to the limit: the median, over the episodes, of the ratio of its final radius to
+  the ``teleport`` bound of the same episode (:func:`uavloc.experiments.limits.teleport_radius_m`:
+  ``oracle-ring`` with no step limit, on the episode's own noise), and to ``oracle-ring``'s when the
+  study flew it;
+* paired win rates: the share of episodes, among those both planners flew (same scenario, root seed
+  and seed, hence the same target and noise) with a final radius each, where this planner's is
+  strictly smaller;
+* the waypoints needed to reach the accuracy (median, and the share of episodes that get there)
+  and the planning time per waypoint.
+
+The ``teleport`` bound is flown here, once per episode key, with the episode's mission settings
+(its estimator does not change the region, so the cheaper exact one is used, without ML scoring).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections import defaultdict
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from uavloc.mission import MissionSettings
+from uavloc.scenario import Scenario
+
+#: Planners every other one is compared with, in the leaderboard's columns, when the study has them.
+REFERENCES = ("exact", "orbit", "crb", "oracle-ring")
+
+Group = tuple[str, str]  # (planner, family)
+PairKey = tuple[str, int, int]  # (scenario digest, root seed, seed)
+
+
+def pair_key(episode: Mapping[str, Any]) -> PairKey:
+    """What makes two planners' episodes comparable: same scenario (and target), root seed, seed."""
+    return (str(episode["scenario"]), int(episode["root_seed"]), int(episode["seed"]))
+
+
+def teleport_bounds(
+    episodes: Sequence[Mapping[str, Any]], progress: Callable[[int], None] | None = None
+) -> dict[PairKey, float]:
+    """The ``teleport`` bound of every episode key of the study (NaN for an empty final region)."""
+    from uavloc.experiments.limits import teleport_radius_m
+
+    known = {f.name for f in dataclasses.fields(MissionSettings)}
+    out: dict[PairKey, float] = {}
+    for e in episodes:
+        key = pair_key(e)
+        if key in out:
+            continue
+        scenario = Scenario.from_dict(e["params"])
+        mission = {k: v for k, v in ((e.get("settings") or {}).get("mission") or {}).items() if k in known}
+        settings = dataclasses.replace(MissionSettings(**mission), estimator="exact", score_ml=False)
+        seed = np.random.SeedSequence([key[1], int(key[0], 16), key[2]])
+        radius = teleport_radius_m(scenario, seed, settings)
+        out[key] = radius if math.isfinite(radius) else math.nan
+        if progress is not None:
+            progress(1)
+    return out
+
+
+@dataclass(frozen=True)
+class Standing:
+    """One planner's row of the leaderboard.
+
+    Attributes
+    ----------
+    group : (str, str)
+        Planner and scenario family.
+    episodes, finite : int
+        Episodes, and those whose final region is not empty.
+    median_m, ci_low_m, ci_high_m : float
+        Median final exact radius and its 95% bootstrap interval.
+    to_teleport, to_oracle : float
+        Median ratio of the final radius to the same episode's teleport bound and oracle-ring
+        radius (NaN when not available).
+    wins : dict of str to (float, int)
+        Per reference planner: the share of paired episodes won, and the number of pairs.
+    to_accuracy : float
+        Median waypoints to the accuracy (inf if fewer than half the episodes get there).
+    reached : float
+        Share of episodes that reach the accuracy.
+    step_ms : (float, float)
+        Median and 95th percentile of the planning time per waypoint.
+    """
+
+    group: Group
+    episodes: int
+    finite: int
+    median_m: float
+    ci_low_m: float
+    ci_high_m: float
+    to_teleport: float
+    to_oracle: float
+    wins: dict[str, tuple[float, int]]
+    to_accuracy: float
+    reached: float
+    step_ms: tuple[float, float]
+
+
+def standings(
+    episodes: Sequence[Mapping[str, Any]],
+    family_of: Mapping[int, str],
+    teleport: Mapping[PairKey, float],
+    final_summary: Mapping[Group, Any],
+    accuracy: Mapping[Group, tuple[float, float]],
+    timing: Mapping[Group, tuple[float, float]],
+) -> list[Standing]:
+    """The leaderboard's rows, best median final exact radius first.
+
+    ``final_summary[group]`` is the report's summary of the final exact radius (``count``,
+    ``median``, ``ci_low``, ``ci_high``); ``accuracy[group]`` is ``(median waypoints, share
+    reaching)``; ``timing[group]`` the planning time's ``(median, p95)`` in ms.
+    """
+    finals: dict[Group, dict[PairKey, float]] = defaultdict(dict)
+    counts: dict[Group, int] = defaultdict(int)
+    for e in episodes:
+        group = (str(e["planner"]), family_of[e["id"]])
+        value = e["final_R_exact"]
+        finals[group][pair_key(e)] = math.nan if value is None else float(value)
+        counts[group] += 1
+    by_planner: dict[str, list[Group]] = defaultdict(list)
+    for group in finals:
+        by_planner[group[0]].append(group)
+    rows = []
+    for group, mine in finals.items():
+        oracle = _pooled(finals, by_planner.get("oracle-ring", []))
+        wins = {}
+        for ref in REFERENCES:
+            if ref in by_planner and ref != group[0]:
+                wins[ref] = _win_rate(mine, _pooled(finals, by_planner[ref]))
+        s = final_summary[group]
+        rows.append(
+            Standing(
+                group=group,
+                episodes=counts[group],
+                finite=int(s.count),
+                median_m=float(s.median),
+                ci_low_m=float(s.ci_low),
+                ci_high_m=float(s.ci_high),
+                to_teleport=_median_ratio(mine, teleport),
+                to_oracle=_median_ratio(mine, oracle) if oracle and group[0] != "oracle-ring" else math.nan,
+                wins=wins,
+                to_accuracy=accuracy[group][0],
+                reached=accuracy[group][1],
+                step_ms=timing[group],
+            )
+        )
+    return sorted(rows, key=lambda r: (not math.isfinite(r.median_m), r.median_m, r.group))
+
+
+def _pooled(finals: Mapping[Group, Mapping[PairKey, float]], groups: Sequence[Group]) -> dict[PairKey, float]:
+    """A reference planner's final radii over its families, one per episode key.
+
+    A key flown with several settings keeps the first family's (in sorted order).
+    """
+    out: dict[PairKey, float] = {}
+    for g in sorted(groups):
+        for key, value in finals[g].items():
+            out.setdefault(key, value)
+    return out
+
+
+def _win_rate(mine: Mapping[PairKey, float], theirs: Mapping[PairKey, float]) -> tuple[float, int]:
+    pairs = [(v, theirs[k]) for k, v in mine.items() if k in theirs]
+    pairs = [(a, b) for a, b in pairs if math.isfinite(a) and math.isfinite(b)]
+    if not pairs:
+        return (math.nan, 0)
+    return (sum(a < b for a, b in pairs) / len(pairs), len(pairs))
+
+
+def _median_ratio(mine: Mapping[PairKey, float], reference: Mapping[PairKey, float]) -> float:
+    ratios = [
+        v / reference[k]
+        for k, v in mine.items()
+        if k in reference and math.isfinite(v) and math.isfinite(reference[k]) and reference[k] > 0
+    ]
+    return float(np.median(ratios)) if ratios else math.nan
+
+
+def teleport_median(teleport: Mapping[PairKey, float]) -> tuple[float, int]:
+    """Median teleport bound over the episode keys with a non-empty final region, and their count."""
+    values = [v for v in teleport.values() if math.isfinite(v)]
+    return (float(np.median(values)) if values else math.nan, len(values))
+
+
+CSV_HEADER = (
+    "planner",
+    "family",
+    "episodes",
+    "finite",
+    "median_R_exact",
+    "ci_low",
+    "ci_high",
+    "ratio_to_teleport",
+    "ratio_to_oracle_ring",
+    *(f"wins_vs_{ref}" for ref in REFERENCES),
+    "median_waypoints_to_accuracy",
+    "fraction_reached",
+    "step_ms_median",
+    "step_ms_p95",
+)
+
+
+def csv_rows(rows: Sequence[Standing], labels: Mapping[Group, str]) -> list[list[Any]]:
+    """``leaderboard.csv`` rows (columns :data:`CSV_HEADER`; a missing comparison is empty)."""
+    out = []
+    for r in rows:
+        wins = [r.wins[ref][0] if ref in r.wins else "" for ref in REFERENCES]
+        out.append(
+            [
+                r.group[0],
+                labels[r.group],
+                r.episodes,
+                r.finite,
+                r.median_m,
+                r.ci_low_m,
+                r.ci_high_m,
+                r.to_teleport,
+                r.to_oracle,
+                *wins,
+                r.to_accuracy,
+                r.reached,
+                *r.step_ms,
+            ]
+        )
+    return out
+
+
+def markdown(
+    rows: Sequence[Standing],
+    name: Callable[[Group], str],
+    teleport: Mapping[PairKey, float],
+    accuracy_m: float,
+) -> list[str]:
+    """The leaderboard section of ``report.md``."""
+    refs = [ref for ref in REFERENCES if any(ref in r.wins for r in rows)]
+    med, count = teleport_median(teleport)
+    lines = [
+        "## Leaderboard",
+        "",
+        "Final exact Chebyshev radius, best first: median with its 95% bootstrap interval (empty final "
+        "regions left out). *x teleport* and *x oracle* are the median ratios to the same episode's "
+        "teleport bound (oracle-ring with no step limit) and oracle-ring radius; *wins vs P* is the share "
+        "of paired episodes (same target and noise) where the planner's final radius is smaller than P's. "
+        f"The teleport bound's median is {_num(med)} m over {count} episodes.",
+        "",
+        "| planner | median R_exact (m) | 95% CI | x teleport | x oracle | "
+        + "".join(f"wins vs {ref} | " for ref in refs)
+        + f"waypoints to {accuracy_m:g} m (share) | step ms: median (p95) |",
+        "|---|---|---|---|---|" + "---|" * len(refs) + "---|---|",
+    ]
+    for r in rows:
+        total = "" if r.finite >= r.episodes else f" (over {r.finite} of {r.episodes})"
+        wins = "".join(
+            f"{r.wins[ref][0]:.0%} | " if ref in r.wins and r.wins[ref][1] else "- | " for ref in refs
+        )
+        lines.append(
+            f"| {name(r.group)} | {_num(r.median_m)}{total} | [{_num(r.ci_low_m)}, {_num(r.ci_high_m)}] | "
+            f"{_num(r.to_teleport)} | {_num(r.to_oracle)} | {wins}"
+            f"{_num(r.to_accuracy)} ({r.reached:.0%}) | {_num(r.step_ms[0])} ({_num(r.step_ms[1])}) |"
+        )
+    return lines
+
+
+def _num(x: float) -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-"
+    if math.isinf(x):
+        return "never"
+    return f"{x:.3g}"
