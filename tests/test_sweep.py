@@ -216,8 +216,13 @@ def test_cli_sweep_flags_and_errors(tmp_path, capsys):
         code = main(["sweep", "--db", str(tmp_path / "x.db"), *bad])
         err = capsys.readouterr().err
         assert code == 2 and err.count("\n") == 1 and fragment in err, err
-    code = main(["sweep", "--db", str(tmp_path / "missing" / "x.db")])
-    assert code == 2 and "does not exist" in capsys.readouterr().err
+    fresh = tmp_path / "new" / "dir" / "x.db"  # a new study in a new directory, as --out does
+    assert main(["sweep", "--db", str(fresh), *args[3:]]) == 0 and fresh.is_file()
+    capsys.readouterr()
+    (tmp_path / "afile").write_text("")
+    code = main(["sweep", "--db", str(tmp_path / "afile" / "x.db"), *args[3:]])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "is not a directory" in err, err
     not_db = tmp_path / "text.db"
     not_db.write_text("this is not sqlite" * 100)
     code = main(["sweep", "--db", str(not_db), "--planners", "orbit", "--targets", "1", "--seeds", "1"])

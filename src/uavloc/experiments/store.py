@@ -174,8 +174,15 @@ class Store:
             raise ConfigError(f"study database {name!r} does not exist")
         if self.path.exists() and not self.path.is_file():
             raise ConfigError(f"{name!r} is not a regular file, so not a study database")
+        if self.path.parent.exists() and not self.path.parent.is_dir():
+            raise ConfigError(f"{str(self.path.parent)!r}, the directory of the database, is not a directory")
         if not self.path.parent.exists():
-            raise ConfigError(f"the directory of the database {name!r} does not exist")
+            if readonly:
+                raise ConfigError(f"the directory of the database {name!r} does not exist")
+            try:  # a new study in a new directory, as `--out` directories are made
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise StorageError(f"cannot create the directory of {name!r}: {_reason(exc)}") from None
         fresh = not self.path.exists() or self.path.stat().st_size == 0
         if fresh and readonly:
             raise ConfigError(f"{name!r} is empty, not a study database")
