@@ -318,6 +318,15 @@ def test_exact_and_oracle_fly_to_the_scenarios_best_ring(altitude):
 
     steps = np.mod(np.diff(bearings), 2 * math.pi)
     assert np.allclose(steps, GOLDEN_HALF_TURN_RAD, atol=1e-9)
+    # Straight at full steps, the oracle is on the ring at the first waypoint that can be there.
+    from uavloc.experiments.limits import first_ring_waypoint
+
+    first = min(
+        r.n for r in res.records if r.n >= 1 and abs(np.hypot(r.x - target[0], r.y - target[1]) - ring) < 1e-6
+    )
+    assert first == first_ring_waypoint(sc)
+    u0 = np.asarray(sc.initial_waypoints_m[-1])
+    assert np.hypot(*(target - u0)) - (first - 1) * sc.step_m > ring  # one waypoint earlier cannot be
     res = fly(sc, make_planner("exact"), 4, MissionSettings(estimator="exact", score_ml=False))
     last = res.records[-1]
     # once there, the exact planner measures from near the ring of the scenario (not a constant)

@@ -10,8 +10,11 @@ Per planner (and scenario family, as in the rest of the report):
 * paired win rates: the share of episodes, among those both planners flew (same scenario, root seed
   and seed, hence the same target and noise) with a final radius each, where this planner's is
   strictly smaller;
-* the waypoints needed to reach the accuracy (median, and the share of episodes that get there)
-  and the planning time per waypoint.
+* the waypoints needed to reach the accuracy (median, and the share of episodes that get there),
+  and how many more than the first waypoint from which the best ring around the target can be
+  reached at all (:func:`uavloc.experiments.limits.first_ring_waypoint`): travel bounds that
+  count, whatever the planner;
+* the planning time per waypoint.
 
 The ``teleport`` bound is flown here, once per episode key, with the episode's mission settings
 (its estimator does not change the region, so the cheaper exact one is used, without ML scoring).
@@ -87,6 +90,11 @@ class Standing:
         Median waypoints to the accuracy (inf if fewer than half the episodes get there).
     reached : float
         Share of episodes that reach the accuracy.
+    after_ring : float
+        Median, over the episodes that reach the accuracy, of the waypoints it takes after the
+        first one that can lie on the best ring.
+    at_ring : float
+        Share of those episodes that reach it no later than that first waypoint.
     step_ms : (float, float)
         Median and 95th percentile of the planning time per waypoint.
     """
@@ -102,6 +110,8 @@ class Standing:
     wins: dict[str, tuple[float, int]]
     to_accuracy: float
     reached: float
+    after_ring: float
+    at_ring: float
     step_ms: tuple[float, float]
 
 
@@ -111,21 +121,32 @@ def standings(
     teleport: Mapping[PairKey, float],
     final_summary: Mapping[Group, Any],
     accuracy: Mapping[Group, tuple[float, float]],
+    first_hit: Mapping[int, float],
     timing: Mapping[Group, tuple[float, float]],
 ) -> list[Standing]:
     """The leaderboard's rows, best median final exact radius first.
 
     ``final_summary[group]`` is the report's summary of the final exact radius (``count``,
     ``median``, ``ci_low``, ``ci_high``); ``accuracy[group]`` is ``(median waypoints, share
-    reaching)``; ``timing[group]`` the planning time's ``(median, p95)`` in ms.
+    reaching)``; ``first_hit[episode id]`` the first waypoint whose exact radius reaches the
+    accuracy (inf if none); ``timing[group]`` the planning time's ``(median, p95)`` in ms.
     """
+    from uavloc.experiments.limits import first_ring_waypoint
+
     finals: dict[Group, dict[PairKey, float]] = defaultdict(dict)
     counts: dict[Group, int] = defaultdict(int)
+    after: dict[Group, list[float]] = defaultdict(list)
+    ring_of: dict[str, int] = {}
     for e in episodes:
         group = (str(e["planner"]), family_of[e["id"]])
         value = e["final_R_exact"]
         finals[group][pair_key(e)] = math.nan if value is None else float(value)
         counts[group] += 1
+        digest = str(e["scenario"])
+        if digest not in ring_of:
+            ring_of[digest] = first_ring_waypoint(Scenario.from_dict(e["params"]))
+        if math.isfinite(first_hit[e["id"]]):
+            after[group].append(first_hit[e["id"]] - ring_of[digest])
     by_planner: dict[str, list[Group]] = defaultdict(list)
     for group in finals:
         by_planner[group[0]].append(group)
@@ -150,6 +171,8 @@ def standings(
                 wins=wins,
                 to_accuracy=accuracy[group][0],
                 reached=accuracy[group][1],
+                after_ring=float(np.median(after[group])) if after[group] else math.nan,
+                at_ring=float(np.mean(np.asarray(after[group]) <= 0)) if after[group] else math.nan,
                 step_ms=timing[group],
             )
         )
@@ -204,6 +227,8 @@ CSV_HEADER = (
     *(f"wins_vs_{ref}" for ref in REFERENCES),
     "median_waypoints_to_accuracy",
     "fraction_reached",
+    "median_waypoints_after_ring",
+    "fraction_at_ring",
     "step_ms_median",
     "step_ms_p95",
 )
@@ -228,6 +253,8 @@ def csv_rows(rows: Sequence[Standing], labels: Mapping[Group, str]) -> list[list
                 *wins,
                 r.to_accuracy,
                 r.reached,
+                r.after_ring,
+                r.at_ring,
                 *r.step_ms,
             ]
         )
@@ -250,12 +277,15 @@ def markdown(
         "regions left out). *x teleport* and *x oracle* are the median ratios to the same episode's "
         "teleport bound (oracle-ring with no step limit) and oracle-ring radius; *wins vs P* is the share "
         "of paired episodes (same target and noise) where the planner's final radius is smaller than P's. "
-        f"The teleport bound's median is {_num(med)} m over {count} episodes.",
+        f"The teleport bound's median is {_num(med)} m over {count} episodes. *After the ring* counts, "
+        f"over the episodes that reach {accuracy_m:g} m, the waypoints it took after the first one that "
+        "can lie on the best ring around the target at all (travel at full steps; median, and in "
+        "brackets the share that got there no later).",
         "",
         "| planner | median R_exact (m) | 95% CI | x teleport | x oracle | "
         + "".join(f"wins vs {ref} | " for ref in refs)
-        + f"waypoints to {accuracy_m:g} m (share) | step ms: median (p95) |",
-        "|---|---|---|---|---|" + "---|" * len(refs) + "---|---|",
+        + f"waypoints to {accuracy_m:g} m (share) | after the ring | step ms: median (p95) |",
+        "|---|---|---|---|---|" + "---|" * len(refs) + "---|---|---|",
     ]
     for r in rows:
         total = "" if r.finite >= r.episodes else f" (over {r.finite} of {r.episodes})"
@@ -265,9 +295,14 @@ def markdown(
         lines.append(
             f"| {name(r.group)} | {_num(r.median_m)}{total} | [{_num(r.ci_low_m)}, {_num(r.ci_high_m)}] | "
             f"{_num(r.to_teleport)} | {_num(r.to_oracle)} | {wins}"
-            f"{_num(r.to_accuracy)} ({r.reached:.0%}) | {_num(r.step_ms[0])} ({_num(r.step_ms[1])}) |"
+            f"{_num(r.to_accuracy)} ({r.reached:.0%}) | {_num(r.after_ring)} ({_share(r.at_ring)}) | "
+            f"{_num(r.step_ms[0])} ({_num(r.step_ms[1])}) |"
         )
     return lines
+
+
+def _share(x: float) -> str:
+    return "-" if math.isnan(x) else f"{x:.0%}"
 
 
 def _num(x: float) -> str:

@@ -1,4 +1,4 @@
-"""What is physically possible: the ``teleport`` bound of a study's episodes.
+"""What is physically possible: the ``teleport`` bound, and the first waypoint on the best ring.
 
 ``oracle-ring`` (:mod:`uavloc.planners.oracle`) knows the target and flies straight to the best
 ring around it, then spreads its bearings. The ``teleport`` bound is the same ring with no step
@@ -16,6 +16,7 @@ import numpy as np
 from uavloc.mission import MissionSettings, fly
 from uavloc.planners.oracle import OracleRingPlanner
 from uavloc.scenario import Scenario
+from uavloc.sensing import best_ground_distance_m
 
 
 def teleport_scenario(scenario: Scenario) -> Scenario:
@@ -30,3 +31,16 @@ def teleport_radius_m(
     """Final exact Chebyshev radius of the teleported oracle on the episode ``(scenario, seed)``."""
     res = fly(teleport_scenario(scenario), OracleRingPlanner(), seed, settings or MissionSettings())
     return res.final.R_exact
+
+
+def first_ring_waypoint(scenario: Scenario) -> int:
+    """The first planned waypoint ``n`` that can lie on the best ring around the target.
+
+    ``ceil((|u_0 - p_s| - r) / (V_max Delta_f))``, at least 1, with ``r`` the best ground distance
+    (:func:`~uavloc.sensing.best_ground_distance_m`) and ``u_0`` the last initial waypoint: no
+    planner, however it chooses, measures from the ring earlier.
+    """
+    u0 = np.asarray(scenario.initial_waypoints_m[-1], dtype=float)
+    distance = float(np.hypot(*(np.asarray(scenario.target_m, dtype=float) - u0)))
+    gap = distance - best_ground_distance_m(scenario)
+    return max(1, math.ceil(gap / scenario.step_m - 1e-12))

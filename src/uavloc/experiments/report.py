@@ -302,6 +302,7 @@ def _write_report(
     acc_rows = []
     acc_of: dict[tuple[str, str, str], list[Any]] = {}
     needed: dict[tuple[str, str, str], list[float]] = defaultdict(list)
+    first_hit: dict[int, float] = {}
     for e in eps:
         rows = sorted(per_episode[e["id"]], key=lambda r: r[2])
         for m in ("err", "R_exact", "R_relaxed"):
@@ -311,6 +312,8 @@ def _write_report(
                 if int(r[2]) >= 1 and r[col[m]] is not None and r[col[m]] <= accuracy_m
             ]
             needed[(e["planner"], fam_of[e["id"]], m)].append(float(hit[0]) if hit else math.inf)
+            if m == "R_exact":
+                first_hit[e["id"]] = float(hit[0]) if hit else math.inf
     for (planner, fam, m), v in sorted(needed.items()):
         arr = np.asarray(v)
         reached = np.isfinite(arr)
@@ -354,6 +357,7 @@ def _write_report(
         teleport,
         {g: stat_table[(*g, "R_exact")][max(stat_table[(*g, "R_exact")])] for g in groups},
         {g: (acc_of[(*g, "R_exact")][6], acc_of[(*g, "R_exact")][5]) for g in groups},
+        first_hit,
         timing,
     )
     outputs.make(

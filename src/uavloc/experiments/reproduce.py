@@ -1,8 +1,9 @@
 """``uavloc reproduce``: the paper's Sec. V simulation for its four schemes, on one seed (and more).
 
 By default the recommended online planner, ``exact``, flies beside the paper's four schemes
-(:data:`SCHEMES`); the claims of Sec. V are judged among the paper's schemes only. Every scheme flies the same scenario on the same seed: the same initial measurements and the
-same standardized noise at every waypoint index. Written into the output directory:
+(:data:`SCHEMES`); the claims of Sec. V are judged among the paper's schemes only. Every scheme
+flies the same scenario on the same seed: the same initial measurements and the same
+standardized noise at every waypoint index. Written into the output directory:
 
 * ``waypoints.csv``: ``scheme,n,x,y,inner,outer,R_relaxed,R_exact,est_x,est_y,err,covered,status,solve_ms``,
   one row per scheme and waypoint, the initial waypoints first (``n = -(N_init - 1)..0``); each row's
