@@ -23,6 +23,7 @@ The ``teleport`` bound is flown here, once per episode key, with the episode's m
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from collections import defaultdict
 from collections.abc import Callable, Mapping, Sequence
@@ -176,7 +177,16 @@ def standings(
                 step_ms=timing[group],
             )
         )
-    return sorted(rows, key=lambda r: (not math.isfinite(r.median_m), r.median_m, r.group))
+    # Rows of one scenario family (and root seed) together, each family best first.
+    return sorted(
+        rows, key=lambda r: (_scenario_part(r.group[1]), not math.isfinite(r.median_m), r.median_m, r.group)
+    )
+
+
+def _scenario_part(family: str) -> str:
+    """The scenario and root seed of a family (the report's JSON key), without the settings."""
+    d = json.loads(family)
+    return json.dumps([d.get("scenario"), d.get("root_seed")], sort_keys=True)
 
 
 def _pooled(finals: Mapping[Group, Mapping[PairKey, float]], groups: Sequence[Group]) -> dict[PairKey, float]:
