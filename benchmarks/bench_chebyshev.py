@@ -2,7 +2,9 @@
 
 Run: ``python benchmarks/bench_chebyshev.py [--regions 1000]``. Writes the "chebyshev" section
 of BENCHMARKS.md. Every region comes from the paper's model (random flight from the initial
-waypoints, random target), so the numbers are those a mission sees.
+waypoints, random target), so the numbers are those a mission sees: Table I's, then those of
+five held-out scenarios (other altitudes, confidence levels and sample counts) with 4 to 29
+annuli, where the empty regions (answered without a solve) are counted apart.
 """
 
 from __future__ import annotations
@@ -27,9 +29,10 @@ HELD_OUT = tuple(
 def held_out(count: int, seed: int) -> str:
     """Fast relaxed and exact circle times on regions of the held-out scenarios, one row each."""
     rng = np.random.default_rng(seed)
-    rows = []
+    rows, medians = [], []
     for sc in HELD_OUT:
-        regions = [random_region(rng, sc, num_annuli=int(rng.integers(4, 30)))[0] for _ in range(count)]
+        drawn = [random_region(rng, sc, num_annuli=int(rng.integers(4, 30)))[0] for _ in range(count)]
+        regions = [reg for reg in drawn if relaxed_fast(reg).ok]  # an empty one costs no solve
         t_fast = [best_of(lambda reg=reg: relaxed_fast(reg), 5) for reg in regions]
         t_exact = [
             best_of(
@@ -37,12 +40,20 @@ def held_out(count: int, seed: int) -> str:
             )
             for reg in regions
         ]
+        medians.append((float(np.median(t_fast)), float(np.median(t_exact))))
         rows.append(
             f"| h = {sc.altitude_m:g} m, alpha = {sc.confidence:g}, M = {sc.samples_per_waypoint} "
-            f"| {np.median(t_fast) * 1e6:.1f} | {np.percentile(t_fast, 95) * 1e6:.1f} "
+            f"| {len(regions)} of {count} | {np.median(t_fast) * 1e6:.1f} "
+            f"| {np.percentile(t_fast, 95) * 1e6:.1f} "
             f"| {np.median(t_exact) * 1e6:.0f} | {np.percentile(t_exact, 95) * 1e6:.0f} |"
         )
-    return "\n".join(rows)
+    relaxed_ok = all(m[0] <= 50e-6 for m in medians)
+    exact_ok = all(m[1] <= 1e-3 for m in medians)
+    verdict = (
+        f"Relaxed median <= 50 us in every scenario: {'met' if relaxed_ok else 'NOT met'}; "
+        f"exact median <= 1,000 us: {'met' if exact_ok else 'NOT met'}."
+    )
+    return "\n".join(rows) + "\n\n" + verdict
 
 
 def main() -> None:
@@ -106,11 +117,11 @@ def main() -> None:
   an outer bound clamped at h collapses them to a point, so they are compared in metres).
 
 Held-out scenarios: {args.regions // 5} regions each, of 4 to 29 annuli (random flights, targets
-uniform in the area); microseconds, best of 5 (relaxed) and 3 (exact) calls per region.
-Targets: relaxed median <= 50 us, exact median <= 1,000 us.
+uniform in the area), timed on the non-empty ones; microseconds, best of 5 (relaxed) and 3
+(exact) calls per region.
 
-| scenario | relaxed median | relaxed p95 | exact median | exact p95 |
-|---|---|---|---|---|
+| scenario | non-empty regions | relaxed median | relaxed p95 | exact median | exact p95 |
+|---|---|---|---|---|---|
 {held}
 """
     write_section("chebyshev", body)

@@ -26,7 +26,7 @@ from _report import machine, write_section
 from uavloc.scenario import Scenario
 from uavloc.sensing import sample_ranges
 
-PLANNERS = ("alg1", "alg2", "baseline2", "crb", "orbit", "lawnmower")
+PLANNERS = ("exact", "alg1", "alg2", "baseline2", "crb", "orbit", "lawnmower")
 
 
 class Planner:
@@ -118,7 +118,7 @@ def main() -> None:
 `python benchmarks/bench_latency.py --missions {args.missions}` on {machine()}.
 Per planner, {args.missions} whole missions of the paper's scenario (Table I, N = 15, a random hidden
 target per mission) through one `uavloc plan --stdio --journal FILE` process each, with the field
-defaults (`repair_empty`, `incremental_arcs`). The latency of a waypoint runs from writing `measure`
+defaults (`repair_empty`). The latency of a waypoint runs from writing `measure`
 to reading the `next` answer: two journal fsyncs, the region update and analysis, the planner and the
 pipes. Every waypoint after the first planned one counts (the first `next` follows `start`).
 

@@ -3,7 +3,9 @@
 Run: ``python benchmarks/bench_sweep.py [--targets 20] [--study results/study.db]``. Writes the
 "sweep" section of BENCHMARKS.md. Each planner flies the paper's scenario on ``--targets`` random
 targets (one seed each) through the real sweep path (spawned worker processes, SQLite store).
-The default study's wall time is read from its database's ``runs`` table, if the study has run.
+It also flies the seven-planner study of earlier releases (the paper's four and the three peers,
+200 targets, root seed 2026: 1,400 episodes) on 2 workers, the yardstick of the speed work. The
+default study's wall time is read from its database's ``runs`` table, if the study has run.
 """
 
 from __future__ import annotations
@@ -13,11 +15,14 @@ import sqlite3
 import tempfile
 from pathlib import Path
 
-from _report import machine, write_section
+from _report import ROOT, machine, write_section
 from uavloc.experiments.config import RunConfig
 from uavloc.experiments.store import Store
 from uavloc.experiments.sweep import SweepSpec, run_sweep
 from uavloc.planners import BUILTIN_PLANNERS as PLANNERS
+
+#: The default study's planners before `exact` and `oracle-ring` joined it.
+SEVEN = ("baseline1", "alg1", "alg2", "baseline2", "crb", "orbit", "lawnmower")
 
 
 def _rate(planners: tuple[str, ...], targets: int, workers: int, db: Path) -> tuple[float, int, float]:
@@ -34,7 +39,7 @@ def _rate(planners: tuple[str, ...], targets: int, workers: int, db: Path) -> tu
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--targets", type=int, default=20)
-    parser.add_argument("--study", type=Path, default=Path("results/study.db"))
+    parser.add_argument("--study", type=Path, default=ROOT / "results" / "study.db")
     args = parser.parse_args()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -44,6 +49,10 @@ def main() -> None:
         all_p = tuple(PLANNERS)
         r1, n1, w1 = _rate(all_p, max(args.targets // 4, 2), 1, Path(tmp) / "one.db")
         r2, _, w2 = _rate(all_p, max(args.targets // 4, 2), 2, Path(tmp) / "two.db")
+        with Store(Path(tmp) / "seven.db") as store:
+            seven = run_sweep(
+                store, RunConfig(), SweepSpec(planners=SEVEN, targets=200, seeds=1, seed=2026), workers=2
+            )
     study = "not run yet: `uavloc sweep examples/study.toml --db results/study.db`"
     if args.study.exists():
         conn = sqlite3.connect(args.study)
@@ -70,8 +79,12 @@ through the sweep path: spawned worker processes, one SQLite transaction per epi
 All planners together, {n1} episodes: {r1:.2f} episodes/s on 1 worker ({w1:.1f} s), {r2:.2f} on 2 workers
 ({w2:.1f} s): {r2 / r1:.2f}x.
 
-The default study (`uavloc sweep examples/study.toml --db results/study.db`, 200 targets x 7 planners):
-{study}.
+The seven-planner study of earlier releases (the paper's four and the three peers, 200 targets,
+root seed 2026, {seven.written} episodes) on 2 workers: {seven.wall_s:.1f} s
+({seven.written / seven.wall_s:.2f} episodes/s; it took 307 s before the fast paths, target 60 s).
+
+The default study (`uavloc sweep examples/study.toml --db results/study.db`, 200 targets x 9
+planners): {study}.
 """
     write_section("sweep", body)
     print(body)

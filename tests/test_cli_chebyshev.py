@@ -285,7 +285,7 @@ def _strip_polygon_radius(width_m):
 
 @pytest.mark.parametrize("radius_m", [1e4, 1e5, 5e5, 9.9e5])
 def test_certified_near_the_coordinate_limit(radius_m):
-    """Five 1 m annuli of radius D around a point near the +-1e6 m limit: the exact radius and its
+    """Five 1 m annuli of radius D whose centres reach the +-1e6 m limit: the exact radius and its
     lower bound equal those of the same region at the origin to 1e-9 m, and both equal the straight
     strips' polygon (an independent computation) to within the annuli's curvature, 0.01 / D m."""
     target = np.array([MAX_ABS_M - radius_m, -(MAX_ABS_M - radius_m)])

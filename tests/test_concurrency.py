@@ -31,7 +31,7 @@ def test_report_in_a_loop_against_a_live_sweep(tmp_path, capsys):
     # Long enough (alg1's ACO, N = 10: several seconds) for reports to run while it writes.
     cfg.write_text(CONFIG.replace("num_waypoints = 3", "num_waypoints = 10"))
     db = tmp_path / "live.db"
-    cmd = _sweep_cmd(cfg, db, 16, workers=2, planners="orbit,alg1")
+    cmd = _sweep_cmd(cfg, db, 40, workers=2, planners="orbit,alg1")
     sweep = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     reports = 0
     deadline = time.time() + 240

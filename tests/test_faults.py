@@ -319,8 +319,9 @@ def test_scheduler_that_is_not_a_dask_scheduler_fails_in_bounded_time(tmp_path, 
 # --------------------------------------------------------------------------- Ctrl-C, pipes, bugs
 @pytest.mark.slow
 def test_ctrl_c_in_the_first_seconds_of_a_sweep(tmp_path):
-    # From 0.2 s on: before that the interpreter itself is starting, where no program can catch it.
-    for i, delay in enumerate((0.2, 0.5, 1.0, 2.0, 3.5)):
+    # From 0.5 s on: before that the interpreter itself may still be starting (about 0.2 s on an
+    # idle machine, longer when the suite loads both cores), where no program can catch it.
+    for i, delay in enumerate((0.5, 1.0, 2.0, 3.5)):
         db = tmp_path / f"c{i}.db"
         proc = subprocess.Popen(
             [

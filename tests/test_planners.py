@@ -317,7 +317,9 @@ def test_exact_and_oracle_fly_to_the_scenarios_best_ring(altitude):
     from uavloc.planners.oracle import GOLDEN_HALF_TURN_RAD
 
     steps = np.mod(np.diff(bearings), 2 * math.pi)
-    assert np.allclose(steps, GOLDEN_HALF_TURN_RAD, atol=1e-9)
+    # the golden angle where its chord fits in a step (h = 50, 100 m), else the largest turn a step allows
+    reach = 2 * math.asin(min(1.0, sc.step_m / (2 * ring)))
+    assert np.allclose(steps, min(GOLDEN_HALF_TURN_RAD, reach), atol=1e-6)
     # Straight at full steps, the oracle is on the ring at the first waypoint that can be there.
     from uavloc.experiments.limits import first_ring_waypoint
 
@@ -331,3 +333,23 @@ def test_exact_and_oracle_fly_to_the_scenarios_best_ring(altitude):
     last = res.records[-1]
     # once there, the exact planner measures from near the ring of the scenario (not a constant)
     assert abs(float(np.hypot(last.x - target[0], last.y - target[1])) - ring) <= 0.35 * ring
+
+
+@pytest.mark.parametrize("target", [(30.0, 500.0), (980.0, 20.0), (500.0, 995.0)])
+def test_oracle_stays_on_the_ring_near_the_area_edges(target):
+    """Near an edge, golden-angle ring points outside the area are skipped: every waypoint after
+    the approach is on the ring, in the area, and the bearings keep spreading."""
+    from uavloc.sensing import best_ground_distance_m
+
+    for sc in (Scenario.paper(), Scenario.paper().replace(altitude_m=150.0)):
+        sc = sc.replace(target_m=target, num_waypoints=20)
+        ring = best_ground_distance_m(sc)
+        res = fly(sc, make_planner("oracle-ring"), 2, MissionSettings(estimator="exact", score_ml=False))
+        statuses = [r.status for r in res.records if r.n >= 1]
+        first = statuses.index("ring")
+        assert "approach" not in statuses[first:], statuses
+        on = [r for r in res.records if r.n >= 1][first:]
+        t = np.asarray(target)
+        assert np.allclose([np.hypot(r.x - t[0], r.y - t[1]) for r in on], ring, rtol=1e-6)
+        bearings = np.degrees([math.atan2(r.y - t[1], r.x - t[0]) for r in on])
+        assert np.ptp(np.mod(bearings, 180.0)) > 60.0  # not parked at one bearing

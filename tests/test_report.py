@@ -192,7 +192,7 @@ def test_leaderboard_pairs_episodes_and_flies_the_teleport_bound_on_their_noise(
         )
         for ref in ("exact", "orbit", "oracle-ring"):
             if ref == planner:
-                assert row[f"wins_vs_{ref}"] == ""
+                assert row[f"wins_vs_{ref}"] == "nan"
                 continue
             pairs = [(mine[k], finals[ref][k]) for k in mine if math.isfinite(mine[k] + finals[ref][k])]
             assert float(row[f"wins_vs_{ref}"]) == pytest.approx(np.mean([a < b for a, b in pairs]))

@@ -221,17 +221,21 @@ def _newton(
 
     x = np.clip(x0.astype(float), lo, hi)
     val = value(x)
-    active = np.ones(len(x), dtype=bool)
+    active = np.arange(len(x))  # the starts still descending; only they are computed
     for _ in range(max_iter):
-        dx, dy = x[:, 0, None] - u[:, 0], x[:, 1, None] - u[:, 1]
+        xa = x[active]
+        dx, dy = xa[:, 0, None] - u[:, 0], xa[:, 1, None] - u[:, 1]
         d = np.sqrt(h2 + dx * dx + dy * dy)
+        inv_d = 1.0 / d
+        e = inv_d * inv_d / eta2
+        e *= e * eta2  # 1 / (eta^2 d^4)
         r = mean - d
         a = spread + m * r * r
-        l1 = -m * r / (eta2 * d**4) - 2.0 * a / (eta2 * d**5) + 2.0 * m / d
-        l2 = m / (eta2 * d**4) + 8.0 * m * r / (eta2 * d**5) + 10.0 * a / (eta2 * d**6) - 2.0 * m / d**2
-        gx, gy = dx / d, dy / d
+        l1 = (-m * r - 2.0 * a * inv_d) * e + 2.0 * m * inv_d
+        l2 = (m + (8.0 * m * r + 10.0 * a * inv_d) * inv_d) * e - 2.0 * m * inv_d * inv_d
+        gx, gy = dx * inv_d, dy * inv_d
         grad_x, grad_y = np.sum(l1 * gx, axis=1), np.sum(l1 * gy, axis=1)
-        c = l1 / d
+        c = l1 * inv_d
         hxx = np.sum(l2 * gx * gx + c * (1.0 - gx * gx), axis=1)
         hyy = np.sum(l2 * gy * gy + c * (1.0 - gy * gy), axis=1)
         hxy = np.sum((l2 - c) * gx * gy, axis=1)
@@ -248,22 +252,25 @@ def _newton(
         slope = grad_x * step[:, 0] + grad_y * step[:, 1]
         # Converged where Newton's predicted decrease is negligible: 1e-10 in L (a log-likelihood)
         # is a position change of ~1e-6 m at the curvature of a thin annulus.
-        active &= -slope > 1e-10
-        if not active.any():
+        going = -slope > 1e-10
+        active, xa, step, slope = active[going], xa[going], step[going], slope[going]
+        if not active.size:
             break
         # Armijo backtracking, every halving of every start evaluated in one vectorized call.
-        trial = np.clip(x[:, None, :] + _HALVINGS[None, :, None] * step[:, None, :], lo, hi)
-        trial_val = value(trial.reshape(-1, 2)).reshape(len(x), -1)
-        ok = trial_val <= val[:, None] + 1e-4 * _HALVINGS[None, :] * slope[:, None]
+        trial = np.clip(xa[:, None, :] + _HALVINGS[None, :, None] * step[:, None, :], lo, hi)
+        trial_val = value(trial.reshape(-1, 2)).reshape(len(xa), -1)
+        ok = trial_val <= val[active, None] + 1e-4 * _HALVINGS[None, :] * slope[:, None]
         first = np.where(ok.any(axis=1), ok.argmax(axis=1), len(_HALVINGS) - 1)
-        rows = np.arange(len(x))
-        best = trial[rows, first]
-        improved = active & (trial_val[rows, first] < val)
-        moved = np.abs(best - x).max(axis=1)
-        x = np.where(improved[:, None], best, x)
-        val = np.where(improved, trial_val[rows, first], val)
+        rows = np.arange(len(xa))
+        best, best_val = trial[rows, first], trial_val[rows, first]
+        improved = best_val < val[active]
+        moved = np.abs(best - xa).max(axis=1)
+        x[active[improved]] = best[improved]
+        val[active[improved]] = best_val[improved]
         # Converged where the step no longer moves the point beyond rounding of its coordinates.
-        active &= improved & (moved > 1e-12 * (1.0 + np.abs(x).max(axis=1)))
+        active = active[improved & (moved > 1e-12 * (1.0 + np.abs(best).max(axis=1)))]
+        if not active.size:
+            break
     return x, val
 
 

@@ -1,10 +1,10 @@
 """What a measurement must pass before it enters a session: its form, its samples, its place.
 
 The rules, each documented in ``docs/field.md``: a waypoint is a finite ground point; a
-measurement carries at most :data:`MAX_SAMPLES` samples; samples that are NaN, infinite, negative
-or physically impossible are dropped (:func:`screen_samples`), and a measurement with fewer than
-:data:`MIN_SAMPLES` left is rejected; measurements are put in flight order by their ``seq``
-(:func:`flight_order`).
+measurement carries at most ``MAX_SAMPLES`` samples (the scenario's limit on ``M``); samples
+that are NaN, infinite, negative or physically impossible are dropped (:func:`screen_samples`),
+and a measurement with fewer than :data:`MIN_SAMPLES` left is rejected; measurements are put in
+flight order by their ``seq`` (:func:`flight_order`).
 """
 
 from __future__ import annotations
@@ -15,15 +15,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uavloc.errors import InputError
-from uavloc.scenario import Scenario
+from uavloc.scenario import MAX_SAMPLES, Scenario
 from uavloc.sensing import noise_std_m
 
 FloatArray = NDArray[np.float64]
 
 #: Fewest samples a measurement must keep after screening: the sample variance (6) needs two.
 MIN_SAMPLES = 2
-#: Most samples one measurement may carry (bounds the memory a single request can take).
-MAX_SAMPLES = 10_000
 #: Samples farther than this many standard deviations from every range the geometry allows are
 #: impossible: a genuine sample lands there with probability below 1e-9.
 PLAUSIBLE_SIGMAS = 6.0
@@ -103,7 +101,7 @@ def as_point(value: ArrayLike, what: str) -> FloatArray:
 
 
 def as_samples(ranges: ArrayLike) -> FloatArray:
-    """``ranges`` as a flat array of at most :data:`MAX_SAMPLES` numbers (not yet screened)."""
+    """``ranges`` as a flat array of at most ``MAX_SAMPLES`` numbers (not yet screened)."""
     try:
         x = np.asarray(ranges, dtype=float)
     except (TypeError, ValueError):

@@ -437,7 +437,7 @@ class OnlinePlanner:
         if self._misses == 0:
             arcs = add_annulus(self._arcs, u, inner, outer)  # from the arcs of S_{n-1}, O(K)
         else:
-            arcs = boundary_arcs(annuli if self._misses == 0 else annuli.tolerating(self._misses))
+            arcs = boundary_arcs(annuli.tolerating(self._misses))
         if arcs.empty and st.repair_empty:
             misses = self._misses
             while arcs.empty:

@@ -47,26 +47,38 @@ def pair_key(episode: Mapping[str, Any]) -> PairKey:
     return (str(episode["scenario"]), int(episode["root_seed"]), int(episode["seed"]))
 
 
-def teleport_bounds(
-    episodes: Sequence[Mapping[str, Any]], progress: Callable[[int], None] | None = None
-) -> dict[PairKey, float]:
-    """The ``teleport`` bound of every episode key of the study (NaN for an empty final region)."""
+TeleportKey = tuple[PairKey, str]  # (pair key, the mission settings as JSON)
+
+
+def teleport_key(episode: Mapping[str, Any]) -> TeleportKey:
+    """An episode's teleport bound depends on its noise (the pair key) and its mission settings."""
+    mission = (episode.get("settings") or {}).get("mission") or {}
+    return (pair_key(episode), json.dumps(mission, sort_keys=True))
+
+
+def teleport_bounds(episodes: Sequence[Mapping[str, Any]]) -> dict[TeleportKey, float]:
+    """The ``teleport`` bound of every episode of the study, once per :func:`teleport_key`.
+
+    NaN where the final region is empty, or where the bound cannot be flown (it never stops the
+    report).
+    """
     from uavloc.experiments.limits import teleport_radius_m
 
     known = {f.name for f in dataclasses.fields(MissionSettings)}
-    out: dict[PairKey, float] = {}
+    out: dict[TeleportKey, float] = {}
     for e in episodes:
-        key = pair_key(e)
+        key = teleport_key(e)
         if key in out:
             continue
-        scenario = Scenario.from_dict(e["params"])
-        mission = {k: v for k, v in ((e.get("settings") or {}).get("mission") or {}).items() if k in known}
-        settings = dataclasses.replace(MissionSettings(**mission), estimator="exact", score_ml=False)
-        seed = np.random.SeedSequence([key[1], int(key[0], 16), key[2]])
-        radius = teleport_radius_m(scenario, seed, settings)
+        (digest, root_seed, seed), mission = key
+        try:
+            given = {k: v for k, v in json.loads(mission).items() if k in known}
+            settings = dataclasses.replace(MissionSettings(**given), estimator="exact", score_ml=False)
+            stream = np.random.SeedSequence([root_seed, int(digest, 16), seed])
+            radius = teleport_radius_m(Scenario.from_dict(e["params"]), stream, settings)
+        except Exception:
+            radius = math.nan
         out[key] = radius if math.isfinite(radius) else math.nan
-        if progress is not None:
-            progress(1)
     return out
 
 
@@ -119,7 +131,7 @@ class Standing:
 def standings(
     episodes: Sequence[Mapping[str, Any]],
     family_of: Mapping[int, str],
-    teleport: Mapping[PairKey, float],
+    teleport: Mapping[TeleportKey, float],
     final_summary: Mapping[Group, Any],
     accuracy: Mapping[Group, tuple[float, float]],
     first_hit: Mapping[int, float],
@@ -135,6 +147,7 @@ def standings(
     from uavloc.experiments.limits import first_ring_waypoint
 
     finals: dict[Group, dict[PairKey, float]] = defaultdict(dict)
+    bounds: dict[Group, dict[PairKey, float]] = defaultdict(dict)
     counts: dict[Group, int] = defaultdict(int)
     after: dict[Group, list[float]] = defaultdict(list)
     ring_of: dict[str, int] = {}
@@ -142,6 +155,7 @@ def standings(
         group = (str(e["planner"]), family_of[e["id"]])
         value = e["final_R_exact"]
         finals[group][pair_key(e)] = math.nan if value is None else float(value)
+        bounds[group][pair_key(e)] = teleport.get(teleport_key(e), math.nan)
         counts[group] += 1
         digest = str(e["scenario"])
         if digest not in ring_of:
@@ -151,9 +165,9 @@ def standings(
     by_planner: dict[str, list[Group]] = defaultdict(list)
     for group in finals:
         by_planner[group[0]].append(group)
+    oracle = _pooled(finals, by_planner.get("oracle-ring", []))
     rows = []
     for group, mine in finals.items():
-        oracle = _pooled(finals, by_planner.get("oracle-ring", []))
         wins = {}
         for ref in REFERENCES:
             if ref in by_planner and ref != group[0]:
@@ -167,7 +181,7 @@ def standings(
                 median_m=float(s.median),
                 ci_low_m=float(s.ci_low),
                 ci_high_m=float(s.ci_high),
-                to_teleport=_median_ratio(mine, teleport),
+                to_teleport=_median_ratio(mine, bounds[group]),
                 to_oracle=_median_ratio(mine, oracle) if oracle and group[0] != "oracle-ring" else math.nan,
                 wins=wins,
                 to_accuracy=accuracy[group][0],
@@ -177,14 +191,21 @@ def standings(
                 step_ms=timing[group],
             )
         )
-    # Rows of one scenario family (and root seed) together, each family best first.
-    return sorted(
-        rows, key=lambda r: (_scenario_part(r.group[1]), not math.isfinite(r.median_m), r.median_m, r.group)
-    )
+    # The rows of one scenario (and root seed) together, each scenario's best first.
+    return sorted(rows, key=lambda r: (_scenario_part(r.group[1]), _or_inf(r.median_m), r.group))
+
+
+def _or_inf(x: float) -> float:
+    return x if math.isfinite(x) else math.inf
+
+
+def same_scenario(a: Group, b: Group) -> bool:
+    """Whether two groups were flown on the same scenario with the same root seed."""
+    return _scenario_part(a[1]) == _scenario_part(b[1])
 
 
 def _scenario_part(family: str) -> str:
-    """The scenario and root seed of a family (the report's JSON key), without the settings."""
+    """The scenario and root seed of a group's family (the report's JSON key), without the settings."""
     d = json.loads(family)
     return json.dumps([d.get("scenario"), d.get("root_seed")], sort_keys=True)
 
@@ -218,7 +239,7 @@ def _median_ratio(mine: Mapping[PairKey, float], reference: Mapping[PairKey, flo
     return float(np.median(ratios)) if ratios else math.nan
 
 
-def teleport_median(teleport: Mapping[PairKey, float]) -> tuple[float, int]:
+def teleport_median(teleport: Mapping[TeleportKey, float]) -> tuple[float, int]:
     """Median teleport bound over the episode keys with a non-empty final region, and their count."""
     values = [v for v in teleport.values() if math.isfinite(v)]
     return (float(np.median(values)) if values else math.nan, len(values))
@@ -245,10 +266,10 @@ CSV_HEADER = (
 
 
 def csv_rows(rows: Sequence[Standing], labels: Mapping[Group, str]) -> list[list[Any]]:
-    """``leaderboard.csv`` rows (columns :data:`CSV_HEADER`; a missing comparison is empty)."""
+    """``leaderboard.csv`` rows (columns :data:`CSV_HEADER`; a comparison that does not apply is nan)."""
     out = []
     for r in rows:
-        wins = [r.wins[ref][0] if ref in r.wins else "" for ref in REFERENCES]
+        wins = [r.wins[ref][0] if ref in r.wins else math.nan for ref in REFERENCES]
         out.append(
             [
                 r.group[0],
@@ -274,7 +295,7 @@ def csv_rows(rows: Sequence[Standing], labels: Mapping[Group, str]) -> list[list
 def markdown(
     rows: Sequence[Standing],
     name: Callable[[Group], str],
-    teleport: Mapping[PairKey, float],
+    teleport: Mapping[TeleportKey, float],
     accuracy_m: float,
 ) -> list[str]:
     """The leaderboard section of ``report.md``."""
@@ -286,7 +307,8 @@ def markdown(
         "Final exact Chebyshev radius, best first: median with its 95% bootstrap interval (empty final "
         "regions left out). *x teleport* and *x oracle* are the median ratios to the same episode's "
         "teleport bound (oracle-ring with no step limit) and oracle-ring radius; *wins vs P* is the share "
-        "of paired episodes (same target and noise) where the planner's final radius is smaller than P's. "
+        "of paired episodes (same target and noise, both final regions non-empty) where the planner's "
+        "final radius is strictly smaller than P's. "
         f"The teleport bound's median is {_num(med)} m over {count} episodes. *After the ring* counts, "
         f"over the episodes that reach {accuracy_m:g} m, the waypoints it took after the first one that "
         "can lie on the best ring around the target at all (travel at full steps; median, and in "

@@ -397,17 +397,25 @@ def _write_report(
 def _typical_tracks(eps, fam_of, per_episode, board) -> tuple[Any, ...] | None:
     """The trajectory figure's arguments, or None if no online planner has a final region.
 
-    The best online planner's episode nearest its median final radius, beside the orbit's (or the
-    next online planner's) on the same target and noise.
+    The best online planner of the first scenario (the leaderboard's order), on its episode
+    nearest its median final radius, beside the orbit's (or the next online planner's) on the
+    same target and noise.
     """
+    from uavloc.planners import planner_class
     from uavloc.region import ConfidenceRegion
 
-    online = [r for r in board if r.group[0] not in ("baseline1", "oracle-ring") and r.finite]
-    if not online:
+    def online(planner: str) -> bool:
+        try:
+            return not planner_class(planner).knows_target
+        except Exception:
+            return False
+
+    rows = [r for r in board if online(r.group[0]) and r.finite]
+    if not rows:
         return None
-    best = online[0].group
-    other = next((r.group for r in online if r.group[0] == "orbit" and r.group != best), None)
-    other = other or next((r.group for r in online if r.group != best), None)
+    best = rows[0].group
+    same = [r.group for r in rows[1:] if leaderboard.same_scenario(r.group, best)]
+    other = next((g for g in same if g[0] == "orbit"), same[0] if same else None)
     by_key = {(e["planner"], fam_of[e["id"]], leaderboard.pair_key(e)): e for e in eps}
     keys = [
         k
@@ -416,15 +424,18 @@ def _typical_tracks(eps, fam_of, per_episode, board) -> tuple[Any, ...] | None:
     ]
     if not keys:
         return None
-    median = online[0].median_m
+    median = rows[0].median_m
     key = min(keys, key=lambda k: (abs(by_key[(*best, k)]["final_R_exact"] - median), k))
+    at = {name: 2 + i for i, name in enumerate(_WAYPOINT_READ)}  # rows: (episode, planner, *read)
     tracks = []
     for group in (best, other) if other else (best,):
         e = by_key[(*group, key)]
-        rows = sorted(per_episode[e["id"]], key=lambda r: r[2])
-        w = np.array([[r[-4], r[-3]] for r in rows], dtype=float)
-        inner = np.array([0.0 if r[-2] is None else r[-2] for r in rows], dtype=float)
-        outer = np.array([math.inf if r[-1] is None else r[-1] for r in rows], dtype=float)
+        rows_n = sorted(per_episode[e["id"]], key=lambda r: r[at["n"]])
+        w = np.array([[r[at["x"]], r[at["y"]]] for r in rows_n], dtype=float)
+        inner = np.array([0.0 if r[at["inner"]] is None else r[at["inner"]] for r in rows_n], dtype=float)
+        outer = np.array(
+            [math.inf if r[at["outer"]] is None else r[at["outer"]] for r in rows_n], dtype=float
+        )
         final = e["final_R_exact"]
         title = f"{group[0]}: final R_exact = {final:.3g} m" if final is not None else f"{group[0]}: empty"
         tracks.append((group[0], title, w, ConfidenceRegion(w, inner, outer)))

@@ -46,9 +46,10 @@ def _reject_constant(name: str) -> float:
 
 
 #: Largest coordinate or radius accepted, metres: a thousand kilometres, far beyond any flight.
-#: The geometry's tolerance is 1e-9 of the region's size (its largest radius or spread), so up to
-#: here the exact radius and its lower bound are certified to better than 1e-8 m on regions of
-#: metres (tests/test_cli_chebyshev.py); at 1e8 m radii the tolerance alone would be 0.1 m.
+#: The geometry's tolerance is 1e-9 of the region's size (its largest radius or spread), at most
+#: 2e-3 m here, and the certified gap 1e-12 of it; regions of metres near this limit agree with
+#: the same regions at the origin to 1e-9 m (tests/test_cli_chebyshev.py). At radii of 1e8 m the
+#: tolerance alone would be 0.1 m, and the answers were off by 0.03 m.
 MAX_ABS_M = 1e6
 
 #: Most annuli in one request: the exact circle's work grows as K^2 (about 2 s for 1,000

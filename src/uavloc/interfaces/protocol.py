@@ -14,8 +14,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from uavloc.errors import InputError
-from uavloc.intake import MAX_SAMPLES
 from uavloc.online import MAX_MEASUREMENTS
+from uavloc.scenario import MAX_SAMPLES
 
 #: Longest request line read, bytes; a longer line is answered with an error and skipped.
 MAX_LINE_BYTES = 1 << 20

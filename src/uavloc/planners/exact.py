@@ -22,8 +22,8 @@ The paper's planners minimize the relaxed bound (16), which cannot tell a thin a
    two ring points on the region's longest extent until that point is within a step plus the
    region's radius: the annuli gathered on the way, all from about one bearing, leave the region
    long across that bearing, and the first measurement from the axis cuts that length.
-   ``"dash"`` heads for the region's centre, stopping on the ring, while no ring point is
-   reachable in one step; ``"greedy"`` always scores.
+   ``"dash"`` heads for the region's centre, stopping on the ring, while the UAV is farther from
+   the centre than the ring, a step and the region's radius; ``"greedy"`` always scores.
 
 Empty or unbounded regions give nothing to predict: the planner then approaches the estimate's
 ring in the same way.
@@ -75,8 +75,9 @@ class ExactSettings:
     offsets : {1, 3}
         Where the predicted interval is centred: on the hypothesis' true range only, or also
         ``sqrt(3)`` standard errors on either side (the 3-point Gauss-Hermite rule for the sample
-        mean's normal error, weights 1/6, 2/3, 1/6). A region already narrower than one annulus
-        is cut only by the interval's random offset, which the centred prediction cannot see.
+        mean's normal error, weights 1/6, 2/3, 1/6; at most 0.9 of the interval's half-width, so
+        the interval still holds the hypothesis). A region already narrower than one annulus is
+        cut only by the interval's random offset, which the centred prediction cannot see.
     """
 
     bearings: int = 16
@@ -127,25 +128,29 @@ class ExactPlanner(Planner):
         if exact is None or not math.isfinite(exact.radius_m):
             return self._approach(summary.estimate_m, previous, sc, "approach (no region to predict)")
         center = np.asarray(exact.center_m, dtype=float)
-        hypotheses = _hypotheses(summary.arcs, center, st.hypotheses)
-        reach = exact.radius_m + max(st.ring_factors) * self._ring_m + sc.step_m
-        if st.transit == "dash" and float(np.hypot(*(previous - center))) > reach:
+        ends = _extent_ends(summary.arcs, center)
+        hypotheses = _hypotheses(summary.arcs, center, ends, st.hypotheses)
+        ring = st.ring_factors[0] * self._ring_m
+        gap = float(np.hypot(*(previous - center)))
+        if st.transit == "dash" and gap > exact.radius_m + max(st.ring_factors) * self._ring_m + sc.step_m:
             return self._approach(center, previous, sc, "transit")
-        if st.transit == "axis" and len(hypotheses) >= 3:
+        if st.transit == "axis" and ends is not None:
             # Arrive where the bearing runs along the region's longest extent: the first measurement
             # on the ring then cuts it across (annuli gathered on the way cut only the other way).
-            axis = hypotheses[2] - hypotheses[1]
+            axis = ends[1] - ends[0]
             norm = float(np.hypot(*axis))
             if norm > 0.0:
-                ring = self.settings.ring_factors[0] * self._ring_m
-                ends = [center + sign * ring * axis / norm for sign in (1.0, -1.0)]
-                goal = min(ends, key=lambda g: float(np.hypot(*(g - previous))))
+                goal = min(
+                    (center + sign * ring * axis / norm for sign in (1.0, -1.0)),
+                    key=lambda g: float(np.hypot(*(g - previous))),
+                )
                 if float(np.hypot(*(goal - previous))) > sc.step_m + exact.radius_m:
                     return Plan(toward(goal, previous, sc), "transit")
         candidates = self._candidates(center, previous, sc)
         scores = self._scores(summary.arcs, np.array(candidates), hypotheses, sc)
         best = int(np.argmin(scores))
-        return Plan(candidates[best], "greedy", len(candidates) * len(hypotheses), (float(scores[best]),))
+        predictions = len(candidates) * len(self._cases(hypotheses, sc))
+        return Plan(candidates[best], "greedy", predictions, (float(scores[best]),))
 
     def _approach(self, center: FloatArray, previous: FloatArray, sc: Scenario, status: str) -> Plan:
         """A full step toward ``center``, stopping on the ring around it."""
@@ -186,10 +191,15 @@ class ExactPlanner(Planner):
         score until the next screened score exceeds the best exact score found: no candidate left
         can win, so both paths choose the same waypoint. Unscored candidates keep their bound.
         """
-        batch = self.solver_path == "fast" and float(np.min(arcs.radii_m)) > arcs.region.tolerance_m
+        region = arcs.region
+        batch = (
+            self.solver_path == "fast"
+            and region.max_misses == 0  # intersect_many's regions: the paper's rule, arcs of radius > 0
+            and float(np.min(arcs.radii_m)) > region.tolerance_m
+        )
         if not batch:
             return self._exact_scores(arcs, candidates, hypotheses, sc)
-        cases = self._cases(hypotheses)
+        cases = self._cases(hypotheses, sc)
         count = len(candidates)
         inner, outer = [], []
         for p, offset in cases:
@@ -199,9 +209,12 @@ class ExactPlanner(Planner):
         predicted = intersect_many(
             arcs, np.tile(candidates, (len(cases), 1)), np.concatenate(inner), np.concatenate(outer)
         )
-        per = predicted.radius_m + self.settings.area_weight * np.sqrt(predicted.area_m2 / math.pi)
+        # The area is exact up to rounding, which sqrt magnifies near 0: shave it, to stay a bound.
+        scale = region.length_scale_m
+        area = np.maximum(predicted.area_m2 - 1e-12 * scale * scale, 0.0)
+        per = predicted.radius_m + self.settings.area_weight * np.sqrt(area / math.pi)
         scores = self._combine(per.reshape(len(cases), count), len(hypotheses))
-        slack = 1e-9 * arcs.region.length_scale_m  # rounding between the two computations
+        slack = 1e-9 * scale  # rounding between the two computations
         best = math.inf
         for c in np.argsort(scores, kind="stable"):
             if scores[c] > best + slack:
@@ -210,9 +223,15 @@ class ExactPlanner(Planner):
             best = min(best, float(scores[c]))
         return scores
 
-    def _cases(self, hypotheses: list[FloatArray]) -> list[tuple[FloatArray, float]]:
-        """Every (hypothesis, offset of the interval's centre in standard errors) to predict."""
-        offsets = _GAUSS_HERMITE[self.settings.offsets][0]
+    def _cases(self, hypotheses: list[FloatArray], sc: Scenario) -> list[tuple[FloatArray, float]]:
+        """Every (hypothesis, offset of the interval's centre in standard errors) to predict.
+
+        An offset is kept below the interval's half-width ``t`` (the interval then still holds the
+        hypothesis, as the region it is intersected with does): with ``t < sqrt(3)`` (a low level
+        and many samples) the Gauss-Hermite node would predict a miss, and an empty region.
+        """
+        cap = _MAX_OFFSET_OF_T * sc.t_quantile
+        offsets = np.clip(_GAUSS_HERMITE[self.settings.offsets][0], -cap, cap)
         return [(p, float(o)) for p in hypotheses for o in offsets]
 
     def _combine(self, per_case: FloatArray, count: int) -> FloatArray:
@@ -225,7 +244,7 @@ class ExactPlanner(Planner):
         self, arcs: Arcs, candidates: FloatArray, hypotheses: list[FloatArray], sc: Scenario
     ) -> FloatArray:
         per = []
-        for p, offset in self._cases(hypotheses):
+        for p, offset in self._cases(hypotheses, sc):
             inner, outer = expected_annulus_m(np.hypot(*(candidates - p).T), sc, offset)
             row = []
             for u, i, o in zip(candidates, inner, outer, strict=True):
@@ -237,6 +256,9 @@ class ExactPlanner(Planner):
         return self._combine(np.array(per), len(hypotheses))
 
 
+#: Largest offset of a predicted interval's centre, as a fraction of its half-width ``t``.
+_MAX_OFFSET_OF_T = 0.9
+
 #: Gauss-Hermite rules for the expectation over a standard normal: nodes and weights.
 _GAUSS_HERMITE = {
     1: (np.array([0.0]), np.array([1.0])),
@@ -244,14 +266,24 @@ _GAUSS_HERMITE = {
 }
 
 
-def _hypotheses(arcs: Arcs, center: FloatArray, count: int) -> list[FloatArray]:
+def _extent_ends(arcs: Arcs, center: FloatArray) -> tuple[FloatArray, FloatArray] | None:
+    """The ends of the region's longest extent: the farthest point from the centre, and from it."""
+    far = farthest_point(arcs, center)
+    if far is None:
+        return None
+    a = far[0]
+    b = farthest_point(arcs, a)[0]  # type: ignore[index]
+    return a, b
+
+
+def _hypotheses(
+    arcs: Arcs, center: FloatArray, ends: tuple[FloatArray, FloatArray] | None, count: int
+) -> list[FloatArray]:
     """Up to five points of the region: its centre's projection, its longest extent's ends, its sides."""
     nearest = project(arcs, center)
     points = [nearest[0] if nearest is not None else center]
-    far = farthest_point(arcs, center)
-    if far is not None and count > 1:
-        a = far[0]
-        b = farthest_point(arcs, a)[0]  # type: ignore[index]
+    if ends is not None and count > 1:
+        a, b = ends
         points += [a, b]
         axis = b - a
         norm = float(np.hypot(*axis))

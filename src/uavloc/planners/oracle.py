@@ -1,11 +1,14 @@
 """``oracle-ring``: the reference of what knowing the target buys, travel included.
 
-Like Baseline 1, it reads the true target. It flies full steps straight to the ring of the
-scenario's best ground distance around the target (:func:`~uavloc.sensing.best_ground_distance_m`,
-where the annulus is thinnest), then moves around the ring by the golden angle of a half turn,
-``180 (1 - 1/phi) = 68.75`` degrees, per waypoint: an annulus measured from bearing ``b`` cuts the
-region along ``b`` and ``b + 180`` alike, and golden-angle bearings keep every prefix of them spread
-over the half turn. The same ring flown with no step limit is the ``teleport`` bound of the study
+Like Baseline 1, it reads the true target. It flies full steps straight to the nearest point, in
+the area, of the ring of the scenario's best ground distance around the target
+(:func:`~uavloc.sensing.best_ground_distance_m`, where the annulus is thinnest). Then it moves
+around the ring by the golden angle of a half turn, ``180 (1 - 1/phi) = 68.75`` degrees, per
+waypoint: an annulus measured from bearing ``b`` cuts the region along ``b`` and ``b + 180`` alike,
+and golden-angle bearings keep every prefix of them spread over the half turn. It stays on the
+ring: a golden-angle point farther than a step is approached along the ring by the largest angle
+a step allows, and one outside the area is skipped for the next golden-angle bearing (near the
+area's edges). The same ring flown with no step limit is the ``teleport`` bound of the study
 reports (:func:`uavloc.experiments.limits.teleport_scenario`).
 """
 
@@ -17,7 +20,7 @@ from typing import ClassVar
 import numpy as np
 
 from uavloc.planners.base import Observation, Plan, Planner
-from uavloc.planners.stepset import project_to_step_set, toward
+from uavloc.planners.stepset import toward
 from uavloc.scenario import Scenario
 from uavloc.sensing import best_ground_distance_m
 
@@ -44,10 +47,38 @@ class OracleRingPlanner(Planner):
         target = np.asarray(sc.target_m, dtype=float)
         previous = obs.previous_m
         offset = previous - target
-        dist = float(np.hypot(*offset))
-        if abs(dist - self._ring_m) > 1e-6 * max(self._ring_m, 1.0):
-            direction = offset / dist if dist > 0.0 else np.array([1.0, 0.0])
-            return Plan(toward(target + self._ring_m * direction, previous, sc), "approach")
-        bearing = math.atan2(offset[1], offset[0]) + GOLDEN_HALF_TURN_RAD
-        goal = target + self._ring_m * np.array([math.cos(bearing), math.sin(bearing)])
-        return Plan(project_to_step_set(goal, previous, sc), "ring")
+        if abs(float(np.hypot(*offset)) - self._ring_m) > 1e-6 * max(self._ring_m, 1.0):
+            return Plan(toward(self._nearest_ring_point(previous, target, sc), previous, sc), "approach")
+        bearing = math.atan2(offset[1], offset[0])
+        # The largest turn along the ring that one step allows (a chord of one step).
+        reach = 2.0 * math.asin(min(1.0, sc.step_m / (2.0 * self._ring_m))) * (1.0 - 1e-9)
+        for k in range(1, _GOLDEN_TRIES + 1):
+            turn = math.remainder(k * GOLDEN_HALF_TURN_RAD, 2.0 * math.pi)
+            turn = math.copysign(min(abs(turn), reach), turn)  # toward it along the ring, if far
+            goal = self._ring_point(target, bearing + turn)
+            if _in_area(goal, sc):
+                return Plan(goal, "ring")
+        return Plan(previous.copy(), "ring")  # no ring point within a step lies in the area
+
+    def _ring_point(self, target: np.ndarray, bearing: float) -> np.ndarray:
+        return target + self._ring_m * np.array([math.cos(bearing), math.sin(bearing)])
+
+    def _nearest_ring_point(self, previous: np.ndarray, target: np.ndarray, sc: Scenario) -> np.ndarray:
+        """The ring point in the area nearest to ``previous`` (the radial one unless it is outside)."""
+        offset = previous - target
+        radial = math.atan2(offset[1], offset[0]) if np.any(offset) else 0.0
+        points = [self._ring_point(target, radial + b) for b in np.radians(np.arange(0.0, 180.5, 0.5))]
+        points += [self._ring_point(target, radial - b) for b in np.radians(np.arange(0.5, 180.0, 0.5))]
+        inside = [q for q in points if _in_area(q, sc)]
+        if not inside:  # the whole ring lies outside the area: get as near as the area allows
+            return points[0]
+        return min(inside, key=lambda q: float(np.hypot(*(q - previous))))
+
+
+#: Golden-angle bearings tried for the next ring point before hovering.
+_GOLDEN_TRIES = 12
+
+
+def _in_area(point: np.ndarray, sc: Scenario) -> bool:
+    lx, ly = sc.area_m
+    return bool(0.0 <= point[0] <= lx and 0.0 <= point[1] <= ly)
