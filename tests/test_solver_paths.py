@@ -108,6 +108,13 @@ def test_both_paths_plan_baseline1_alike(settings):
         assert a.objective and b.objective
         scale = max(abs(a.objective[0]), abs(b.objective[0]), 1.0)
         assert abs(a.objective[-1] - b.objective[-1]) <= OBJECTIVE_RTOL * scale
+        # The waypoints too: those with negligible weight stay on the initial path on both paths
+        # (their targets z / phi are ratios of rounding errors, which once pulled the fast path's
+        # approach 20 m off the straight line and the reference's 5 m).
+        mission = MissionSettings(estimator="exact")
+        ref = fly(sc, make_planner("baseline1", solver_path="reference", **settings), 2, mission)
+        gap = max(abs(p.x - q.x) + abs(p.y - q.y) for p, q in zip(res.records, ref.records, strict=True))
+        assert gap <= 1.0, gap
 
 
 def test_both_paths_analyse_a_region_alike():

@@ -23,8 +23,13 @@ from uavloc.sensing import OuterRadiusModel
 
 FloatArray = NDArray[np.float64]
 
-#: A proximal weight far below the objective's scale: it only breaks ties (``phi_n = 0``).
-PROXIMAL = 1e-9
+#: A proximal weight far below the objective's scale (in step units, O(1) and above): it only
+#: breaks ties (``phi_n = 0``), but stays above the conic solver's 1e-9 precision, so that the
+#: solver resolves them, and both solver paths break them alike.
+PROXIMAL = 1e-6
+#: Block 2 weights below this fraction of the largest are treated as zero (:func:`waypoint_targets`):
+#: their terms are below 1e-8 of the largest, under the conic solver's 1e-9 tolerance.
+NEGLIGIBLE_WEIGHT = 1e-4
 
 
 # --------------------------------------------------------------------------- reference (cvxpy)
@@ -195,9 +200,8 @@ class PenaltyWaypointStep:
         hi: FloatArray,
     ) -> FloatArray:
         """The waypoints (m, 2) minimizing the block for ``z`` and the weights ``phi``."""
-        active = phi > 1e-9
-        target = np.where(active[:, None], z / np.where(active, phi, 1.0)[:, None], cur)  # z_n / phi_n
-        root_w = np.where(active, phi, 1e-5)[:, None]  # weight phi_n^2 (a vanishing tie-breaker if 0)
+        target, weight = waypoint_targets(z, phi, cur)
+        root_w = weight[:, None]
         self.root_w.value = root_w
         self.scaled_target.value = root_w * target
         self.start.value, self.lo.value, self.hi.value = start, lo, hi
@@ -205,6 +209,23 @@ class PenaltyWaypointStep:
         if self.u.value is None:
             raise RuntimeError(f"ACO waypoint step status {self.problem.status}")
         return np.asarray(self.u.value, dtype=float)
+
+
+def waypoint_targets(z: FloatArray, phi: FloatArray, cur: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Block 2's ``sum_n phi_n^2 |u_n - z_n / phi_n|^2``: the targets ``z_n / phi_n`` and weights ``phi_n``.
+
+    A waypoint whose weight is below :data:`NEGLIGIBLE_WEIGHT` of the largest has a term below the
+    conic solver's precision: any ``u_n`` is then optimal, and ``z_n / phi_n`` is a ratio of two
+    rounding errors (which differ between solvers). It keeps its current position as far as the
+    chained steps allow, held by a small tie-breaking weight that the solver still resolves (a
+    weight below its precision would leave the position to rounding too), so that both solver
+    paths move only the waypoints that matter, and alike.
+    """
+    largest = max(float(np.max(phi, initial=0.0)), 1e-300)
+    active = phi > NEGLIGIBLE_WEIGHT * largest
+    target = np.where(active[:, None], z / np.where(active, phi, 1.0)[:, None], cur)
+    # The tie-breaker must still be resolved by the solver: 1e-6 of the largest term, not less.
+    return target, np.where(active, phi, 1e-3 * min(largest, 1.0))
 
 
 # --------------------------------------------------------------------------- fast path
@@ -335,9 +356,7 @@ def penalty_waypoints_fast(
     z: FloatArray, phi: FloatArray, cur: FloatArray, start: FloatArray, lo: FloatArray, hi: FloatArray
 ) -> FloatArray:
     """Block 2 of the penalized problem for chained waypoints (see :class:`PenaltyWaypointStep`)."""
-    active = phi > 1e-9
-    target = np.where(active[:, None], z / np.where(active, phi, 1.0)[:, None], cur)  # z_n / phi_n
-    weight = np.where(active, phi, 1e-5)  # phi_n (a vanishing tie-breaker if 0)
+    target, weight = waypoint_targets(z, phi, cur)
     prog = ConicProgram()
     u = [prog.variables(2) for _ in cur]
     (fit,) = prog.variables(1)

@@ -67,12 +67,14 @@ class OracleRingPlanner(Planner):
         """The ring point in the area nearest to ``previous`` (the radial one unless it is outside)."""
         offset = previous - target
         radial = math.atan2(offset[1], offset[0]) if np.any(offset) else 0.0
-        points = [self._ring_point(target, radial + b) for b in np.radians(np.arange(0.0, 180.5, 0.5))]
-        points += [self._ring_point(target, radial - b) for b in np.radians(np.arange(0.5, 180.0, 0.5))]
-        inside = [q for q in points if _in_area(q, sc)]
-        if not inside:  # the whole ring lies outside the area: get as near as the area allows
-            return points[0]
-        return min(inside, key=lambda q: float(np.hypot(*(q - previous))))
+        bearings = radial + np.radians(np.arange(-180.0, 180.0, 0.5))  # includes the radial one
+        points = target + self._ring_m * np.stack([np.cos(bearings), np.sin(bearings)], axis=1)
+        lx, ly = sc.area_m
+        inside = (points[:, 0] >= 0.0) & (points[:, 0] <= lx) & (points[:, 1] >= 0.0) & (points[:, 1] <= ly)
+        if not inside.any():  # the whole ring lies outside the area: get as near as the area allows
+            return self._ring_point(target, radial)
+        dist = np.where(inside, np.hypot(*(points - previous).T), np.inf)
+        return points[int(np.argmin(dist))]
 
 
 #: Golden-angle bearings tried for the next ring point before hovering.
