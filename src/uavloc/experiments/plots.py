@@ -43,6 +43,24 @@ def style(scheme: str) -> tuple[str, str, str]:
     return SCHEME_STYLE.get(scheme, (scheme, "black", "."))
 
 
+def _shade_region(
+    ax: Axes, region: ConfidenceRegion, lo: np.ndarray, hi: np.ndarray, pixels: int, alpha: float = 1.0
+) -> None:
+    """Shade the points of ``region`` in the window ``[lo, hi]``, on a grid of ``pixels`` a side."""
+    xs, ys = np.linspace(lo[0], hi[0], pixels), np.linspace(lo[1], hi[1], pixels)
+    inside = region.contains(np.stack(np.meshgrid(xs, ys), axis=-1))
+    ax.imshow(
+        np.where(inside, 1.0, np.nan),
+        extent=(lo[0], hi[0], lo[1], hi[1]),
+        origin="lower",
+        cmap="Blues",
+        vmin=0,
+        vmax=1.6,
+        alpha=alpha,
+        interpolation="nearest",
+    )
+
+
 def _region_panel(
     ax: Axes, summary: RegionSummary, waypoints: np.ndarray, target: np.ndarray, title: str
 ) -> None:
@@ -58,20 +76,7 @@ def _region_panel(
         c, r = target, max(float(np.max(np.hypot(*(waypoints - target).T))), 50.0)
     half = 1.25 * max(r, 1e-3)
     lo, hi = c - half, c + half
-    xs = np.linspace(lo[0], hi[0], 500)
-    ys = np.linspace(lo[1], hi[1], 500)
-    grid = np.stack(np.meshgrid(xs, ys), axis=-1)
-    inside = region.contains(grid)
-    ax.imshow(
-        np.where(inside, 1.0, np.nan),
-        extent=(lo[0], hi[0], lo[1], hi[1]),
-        origin="lower",
-        cmap="Blues",
-        vmin=0,
-        vmax=1.6,
-        alpha=0.8,
-        interpolation="nearest",
-    )
+    _shade_region(ax, region, lo, hi, 500, alpha=0.8)
     for u, i, o in zip(region.centers_m, region.inner_m, region.outer_m, strict=True):
         for radius in (i, o):
             if 0 < radius < np.inf:
@@ -340,8 +345,6 @@ def typical_tracks_figure(
     circles = [chebyshev_circle(region) for *_, region in tracks]
     half = 1.8 * max((c.radius_m for c in circles if c is not None and np.isfinite(c.radius_m)), default=1.0)
     lo, hi = target - half, target + half
-    xs, ys = np.linspace(lo[0], hi[0], 400), np.linspace(lo[1], hi[1], 400)
-    grid = np.stack(np.meshgrid(xs, ys), axis=-1)
     for col, ((planner, title, waypoints, region), circle) in enumerate(zip(tracks, circles, strict=True)):
         _, color, marker = style(planner)
         top, bottom = axes[0, col], axes[1, col]
@@ -356,16 +359,7 @@ def typical_tracks_figure(
         top.set_ylabel("y (m)")
         top.grid(alpha=0.3)
         top.legend(loc="upper left", fontsize=8)
-        inside = region.contains(grid)
-        bottom.imshow(
-            np.where(inside, 1.0, np.nan),
-            extent=(lo[0], hi[0], lo[1], hi[1]),
-            origin="lower",
-            cmap="Blues",
-            vmin=0,
-            vmax=1.6,
-            interpolation="nearest",
-        )
+        _shade_region(bottom, region, lo, hi, 400)
         if circle is not None and np.isfinite(circle.radius_m):
             bottom.add_patch(
                 CirclePatch(
