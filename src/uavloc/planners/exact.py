@@ -129,10 +129,9 @@ class ExactPlanner(Planner):
             return self._approach(summary.estimate_m, previous, sc, "approach (no region to predict)")
         center = np.asarray(exact.center_m, dtype=float)
         ends = _extent_ends(summary.arcs, center)
-        hypotheses = _hypotheses(summary.arcs, center, ends, st.hypotheses)
         ring = st.ring_factors[0] * self._ring_m
-        gap = float(np.hypot(*(previous - center)))
-        if st.transit == "dash" and gap > exact.radius_m + max(st.ring_factors) * self._ring_m + sc.step_m:
+        far = exact.radius_m + max(st.ring_factors) * self._ring_m + sc.step_m
+        if st.transit == "dash" and float(np.hypot(*(previous - center))) > far:
             return self._approach(center, previous, sc, "transit")
         if st.transit == "axis" and ends is not None:
             # Arrive where the bearing runs along the region's longest extent: the first measurement
@@ -146,6 +145,7 @@ class ExactPlanner(Planner):
                 )
                 if float(np.hypot(*(goal - previous))) > sc.step_m + exact.radius_m:
                     return Plan(toward(goal, previous, sc), "transit")
+        hypotheses = _hypotheses(summary.arcs, center, ends, st.hypotheses)
         candidates = self._candidates(center, previous, sc)
         scores = self._scores(summary.arcs, np.array(candidates), hypotheses, sc)
         best = int(np.argmin(scores))
