@@ -25,6 +25,28 @@ def _sweep_cmd(cfg, db, targets, workers=1, planners="orbit,lawnmower"):
     ]  # fmt: skip
 
 
+def _wait_until_open(pids, path, timeout_s):
+    """Wait until every process in ``pids`` holds ``path`` open (read from ``/proc``)."""
+    target = os.path.realpath(path)
+    deadline = time.time() + timeout_s
+    waiting = set(pids)
+    while waiting and time.time() < deadline:
+        for pid in list(waiting):
+            try:
+                fds = os.listdir(f"/proc/{pid}/fd")
+            except FileNotFoundError:
+                raise AssertionError(f"process {pid} ended before it opened {path}") from None
+            for fd in fds:
+                try:
+                    if os.readlink(f"/proc/{pid}/fd/{fd}") == target:
+                        waiting.discard(pid)
+                        break
+                except OSError:
+                    continue
+        time.sleep(0.02)
+    assert not waiting, f"processes {sorted(waiting)} did not open {path} within {timeout_s} s"
+
+
 @pytest.mark.slow
 def test_report_in_a_loop_against_a_live_sweep(tmp_path, capsys):
     cfg = tmp_path / "c.toml"
@@ -74,11 +96,19 @@ def test_two_sweeps_on_one_database_fly_disjoint_episodes(tmp_path):
         main(["sweep", str(cfg), "--db", str(db), "--planners", "orbit", "--targets", "1", "--seeds", "1"])
         == 0
     )
-    total = 10 * 2 * 2
-    cmd = _sweep_cmd(cfg, db, 10, planners="orbit,baseline2")
+    total = 20 * 2 * 2
+    cmd = _sweep_cmd(cfg, db, 20, planners="orbit,baseline2")
+    # A write lock holds both sweeps at the door until both have the database open, so neither
+    # can fly the whole sweep before the other starts (episodes take milliseconds).
+    gate = sqlite3.connect(db, isolation_level=None)
+    gate.execute("BEGIN EXCLUSIVE")
     first = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    time.sleep(0.3)
     second = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        _wait_until_open((first.pid, second.pid), db, timeout_s=60)
+    finally:
+        gate.execute("ROLLBACK")
+        gate.close()
     outs = []
     for proc in (first, second):
         out, err = proc.communicate(timeout=300)

@@ -25,6 +25,7 @@ from uavloc.planners import (
 from uavloc.planners.aco import _direct_weights, _Frame, _known_terms
 from uavloc.planners.aco_blocks import PenaltyWeightStep, penalty_weights_fast
 from uavloc.planners.sca import SCASettings, sca_objective
+from uavloc.planners.stepset import in_area
 from uavloc.region import relaxed_fast
 from uavloc.scenario import Scenario
 from uavloc.sensing import OuterRadiusModel
@@ -69,6 +70,13 @@ def test_projection_onto_step_set_is_exact(px, py, cx, cy):
     pts = pts[np.all((pts >= 0) & (pts <= 1000), axis=1)]
     best = np.hypot(pts[:, 0] - px, pts[:, 1] - py).min()
     assert math.hypot(q[0] - px, q[1] - py) <= best + 1e-6
+
+
+def test_in_area_is_the_closed_box():
+    sc = Scenario.paper().replace(area_m=(1000.0, 600.0))
+    points = [[0, 0], [1000, 600], [500, 300], [-1e-9, 5], [1000.001, 5], [5, 600.5], [5, -3]]
+    assert in_area(points, sc).tolist() == [True, True, True, False, False, False, False]
+    assert in_area([1000, 0], sc) and not in_area([0, 601], sc)
 
 
 def test_infeasibility_messages():

@@ -257,7 +257,7 @@ def test_stdout_carries_only_answers_even_when_code_prints(tmp_path):
 
 # ------------------------------------------------------------------------- fuzzing
 _JSON = st.recursive(
-    st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=8),
+    st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=8) | st.just(10**400),
     lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner, max_size=4),
     max_leaves=12,
 )
@@ -329,6 +329,7 @@ def test_fuzzed_lines_each_get_one_answer_and_the_planner_survives(fuzz_target, 
         r = p.recv()
         assert isinstance(r["ok"], bool) and isinstance(r["warnings"], list)
         assert r["ok"] or (isinstance(r["error"], str) and r["error"] and r["code"])
+        assert r.get("code") != "internal", r  # an internal error is a bug, whatever the request
     assert p.proc.poll() is None
     # Still serving: a well-formed request gets its answer (whatever the fuzz left the session in).
     assert p.ask({"op": "estimate", "id": "probe"})["id"] == "probe"
@@ -403,6 +404,9 @@ def test_start_checks_its_fields(tmp_path):
         ({"planner": "alg2", "scenario_file": str(tmp_path / "missing.toml")}, "does not exist"),
         ({"planner": "alg2", "origin": {"lat": 95, "lon": 0, "alt": 0}}, "outside"),
         ({"planner": "alg2", "origin": {"lat": 45, "lon": 0}}, "missing 'alt'"),
+        ({"planner": "alg2", "origin": {"lat": 10**400, "lon": 0, "alt": 0}}, "finite number of degrees"),
+        ({"planner": "alg2", "origin": {"lat": 45, "lon": 0, "alt": -(10**400)}}, "too large a number"),
+        ({"planner": "alg2", "initial": [{"waypoint": [10**400, 0], "ranges": [1, 2]}]}, "two finite"),
         ({"planner": "alg2", "seed": -1}, "seed"),
         ({"planner": "alg2", "initial": [{"waypoint": [0, 0]}]}, "missing 'ranges'"),
         ({"planner": "alg2", "initial": [{"position": {"lat": 1, "lon": 2}, "ranges": [1, 2]}]}, "origin"),
@@ -422,6 +426,17 @@ def test_start_checks_its_fields(tmp_path):
     first = _start(rng)["initial"][0]
     assert server.handle(_line_of({"op": "measure", **first}))["accepted"]
     assert server.handle(_line_of({"op": "next"}))["ok"]
+
+
+def test_an_integer_sample_beyond_the_float_range_is_an_infinite_one():
+    server = Server(None, io.StringIO())
+    rng = np.random.default_rng(4)
+    assert server.handle(_line_of(_start(rng, planner="orbit")))["ok"]
+    u = server.handle(_line_of({"op": "next"}))["waypoint"]
+    z = _ranges(rng, u)
+    r = server.handle(_line_of({"op": "measure", "seq": 0, "waypoint": u, "ranges": [10**400, *z]}))
+    assert r["ok"] and r["accepted"] and r["samples_dropped"] == 1 and r["samples_used"] == len(z)
+    assert "1 infinite" in r["warnings"][0]
 
 
 def test_save_writes_a_session_that_loads(tmp_path):

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from uavloc.experiments.leaderboard import _win_rate
 from uavloc.experiments.limits import teleport_radius_m
 from uavloc.experiments.report import build_report, summarize, wilson
 from uavloc.experiments.store import WAYPOINT_FIELDS, EpisodeResult, Store
@@ -160,6 +161,13 @@ confidence = 0.95
 estimator = "exact"
 score_ml = false
 """
+
+
+def test_a_win_is_strictly_smaller_among_pairs_with_a_radius_each():
+    mine = {"tie": 1.0, "win": 2.0, "loss": 4.0, "empty": math.nan, "alone": 0.1}
+    theirs = {"tie": 1.0, "win": 3.0, "loss": 3.0, "empty": 1.0, "other": 0.1}
+    assert _win_rate(mine, theirs) == (1 / 3, 3)
+    assert _win_rate({"empty": math.nan}, theirs) == (pytest.approx(math.nan, nan_ok=True), 0)
 
 
 def test_leaderboard_pairs_episodes_and_flies_the_teleport_bound_on_their_noise(tmp_path, capsys):

@@ -94,6 +94,9 @@ def test_both_paths_decide_alike_at_every_step(name, settings, scenario):
             assert a.objective and b.objective, (obs.n, moved)
             gap = abs(a.objective[-1] - b.objective[-1])
             assert gap <= OBJECTIVE_RTOL * _objective_scale(name, obs, a), (obs.n, moved, gap)
+        elif name == "exact" and a.objective:  # the fast path scores its winner exactly, not by a bound
+            gap = abs(a.objective[-1] - b.objective[-1])
+            assert gap <= OBJECTIVE_RTOL * _objective_scale(name, obs, a), (obs.n, gap)
         checked += 1
     assert checked == sc.num_waypoints
 

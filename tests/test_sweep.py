@@ -149,7 +149,7 @@ def test_sigkill_loses_only_episodes_in_flight(tmp_path):
     deadline = time.time() + 120
     count = 0
     while time.time() < deadline and count < 3:
-        time.sleep(0.3)
+        time.sleep(0.05)  # episodes take tens of milliseconds: look often
         if db.exists():
             try:
                 count = sqlite3.connect(db).execute("SELECT COUNT(*) FROM episodes").fetchone()[0]
@@ -233,6 +233,9 @@ def test_cli_sweep_flags_and_errors(tmp_path, capsys):
 def test_config_tables_are_validated():
     with pytest.raises(ConfigError, match=r"\[planners.orbit\]"):
         parse_config({"planners": {"orbit": {"radius_m": -1}}})
+    # TOML integers have any number of digits: beyond the float range is refused, not an overflow
+    with pytest.raises(ConfigError, match=r"radius_m = 1000.*\.\.\. is too large a number$"):
+        parse_config({"planners": {"orbit": {"radius_m": 10**400}}})
     assert np.isclose(
         parse_config({"planners": {"orbit": {"radius_m": 50.0}}}).planner("orbit").settings.radius_m, 50.0
     )

@@ -93,7 +93,7 @@ def as_point(value: ArrayLike, what: str) -> FloatArray:
     """``value`` as a finite ground point ``[x, y]`` in metres, or an :class:`InputError` naming ``what``."""
     try:
         u = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(f"{what} must be a pair of numbers [x, y] in metres, got {value!r}") from None
     if u.shape != (2,) or not np.all(np.isfinite(u)):
         raise InputError(f"{what} must be a pair of finite numbers [x, y] in metres, got {value!r}")
@@ -104,7 +104,7 @@ def as_samples(ranges: ArrayLike) -> FloatArray:
     """``ranges`` as a flat array of at most ``MAX_SAMPLES`` numbers (not yet screened)."""
     try:
         x = np.asarray(ranges, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError("ranges must be a list of numbers (slant ranges in metres)") from None
     if x.ndim != 1:
         raise InputError(f"ranges must be a flat list of numbers, got {x.ndim} dimensions")

@@ -53,7 +53,7 @@ from uavloc.region.exact import Arcs, Circle, add_annulus, boundary_arcs, farthe
 from uavloc.region.relaxed import RelaxedCircle
 from uavloc.scenario import Scenario
 from uavloc.sensing import RangeInterval, confidence_interval
-from uavloc.settings import SolverPath, check_solver_path
+from uavloc.settings import SolverPath, check_solver_path, number_problem, short_repr
 
 FloatArray = NDArray[np.float64]
 
@@ -126,14 +126,13 @@ class GeoOrigin:
 
     def __post_init__(self) -> None:
         for name, value, bound in (("lat", self.lat_deg, 90.0), ("lon", self.lon_deg, 180.0)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise InputError(f"origin {name} must be a finite number of degrees, got {value!r}")
+            if number_problem(value):
+                raise InputError(f"origin {name} must be a finite number of degrees, got {short_repr(value)}")
             if abs(value) > bound:
                 raise InputError(f"origin {name} = {value!r} is outside [-{bound:g}, {bound:g}] degrees")
-        if isinstance(self.alt_m, bool) or not isinstance(self.alt_m, (int, float)):
-            raise InputError(f"origin alt must be a number of metres, got {self.alt_m!r}")
-        if not math.isfinite(self.alt_m):
-            raise InputError(f"origin alt must be finite, got {self.alt_m!r}")
+        why = number_problem(self.alt_m)
+        if why:
+            raise InputError(f"origin alt (metres) {why}, got {short_repr(self.alt_m)}")
         for name in ("lat_deg", "lon_deg", "alt_m"):
             object.__setattr__(self, name, float(getattr(self, name)))
 

@@ -32,7 +32,7 @@ import numpy as np
 from scipy import stats
 
 from uavloc.errors import ScenarioError
-from uavloc.settings import read_toml
+from uavloc.settings import number_problem, read_toml, short_repr
 
 Point = tuple[float, float]
 CoverageMode = Literal["per_interval", "joint"]
@@ -110,25 +110,21 @@ def _label(name: str) -> str:
     return f"{name} ({symbol})" if symbol and not symbol.startswith("the ") else name
 
 
-def _short(value: Any) -> str:
-    """``repr(value)``, cut to keep an error message on one short line."""
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
 def _as_point(name: str, value: Any) -> Point:
     if isinstance(value, (str, bytes)) or any(
         isinstance(v, (bool, str, bytes)) for v in _iter_or_empty(value)
     ):
-        raise ScenarioError(f"{_label(name)} must be a pair of numbers [x, y] in metres, got {_short(value)}")
+        raise ScenarioError(
+            f"{_label(name)} must be a pair of numbers [x, y] in metres, got {short_repr(value)}"
+        )
     try:
         x, y = (float(v) for v in value)
     except (TypeError, ValueError, OverflowError):
         raise ScenarioError(
-            f"{_label(name)} must be a pair of numbers [x, y] in metres, got {_short(value)}"
+            f"{_label(name)} must be a pair of numbers [x, y] in metres, got {short_repr(value)}"
         ) from None
     if not (math.isfinite(x) and math.isfinite(y)):
-        raise ScenarioError(f"{_label(name)} must be finite, got {_short(value)}")
+        raise ScenarioError(f"{_label(name)} must be finite, got {short_repr(value)}")
     return (x, y)
 
 
@@ -204,22 +200,17 @@ class Scenario:
             "flight_time_s",
         ):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ScenarioError(f"{_label(name)} must be a number, got {_short(value)}")
-            try:
-                number = float(value)
-            except OverflowError:
-                raise ScenarioError(f"{_label(name)} = {_short(value)} is too large a number") from None
-            if not math.isfinite(number):
-                raise ScenarioError(f"{_label(name)} must be finite, got {_short(value)}")
-            set_(self, name, number)
+            why = number_problem(value)
+            if why:
+                raise ScenarioError(f"{_label(name)} = {short_repr(value)} {why}")
+            set_(self, name, float(value))
         for name in ("num_waypoints", "samples_per_waypoint"):
             value = getattr(self, name)
             if isinstance(value, bool) or (
                 not isinstance(value, (int, np.integer))
                 and not (isinstance(value, float) and value.is_integer())
             ):
-                raise ScenarioError(f"{_label(name)} must be an integer, got {_short(value)}")
+                raise ScenarioError(f"{_label(name)} must be an integer, got {short_repr(value)}")
             set_(self, name, int(value))
         positive = ("altitude_m", "transmit_power_w", "waveform_constant", "max_speed_mps", "flight_time_s")
         for name in positive:
@@ -247,19 +238,19 @@ class Scenario:
             )
         if self.samples_per_waypoint > MAX_SAMPLES:
             raise ScenarioError(
-                f"{_label('samples_per_waypoint')} = {self.samples_per_waypoint} is above the limit "
-                f"of {MAX_SAMPLES:,} samples per waypoint (docs/limits.md)"
+                f"{_label('samples_per_waypoint')} = {short_repr(self.samples_per_waypoint)} is above "
+                f"the limit of {MAX_SAMPLES:,} samples per waypoint (docs/limits.md)"
             )
         if self.num_waypoints < 0:
-            raise ScenarioError(f"{_label('num_waypoints')} = {self.num_waypoints} must be >= 0")
+            raise ScenarioError(f"{_label('num_waypoints')} = {short_repr(self.num_waypoints)} must be >= 0")
         if self.num_waypoints > MAX_WAYPOINTS:
             raise ScenarioError(
-                f"{_label('num_waypoints')} = {self.num_waypoints} is above the limit of "
+                f"{_label('num_waypoints')} = {short_repr(self.num_waypoints)} is above the limit of "
                 f"{MAX_WAYPOINTS} waypoints (docs/limits.md)"
             )
         if self.coverage not in COVERAGE_MODES:
             raise ScenarioError(
-                f"coverage = {_short(self.coverage)} must be one of {', '.join(COVERAGE_MODES)}"
+                f"coverage = {short_repr(self.coverage)} must be one of {', '.join(COVERAGE_MODES)}"
             )
         area = _as_point("area_m", self.area_m)
         if area[0] <= 0 or area[1] <= 0:
@@ -364,7 +355,7 @@ class Scenario:
             stray = sorted(set(data) - {"scenario", "mission", "planners", "sweep"})
             if stray:
                 raise ScenarioError(
-                    f"{path}: {_short(stray[0])} is outside the [scenario] table and not a known table"
+                    f"{path}: {short_repr(stray[0])} is outside the [scenario] table and not a known table"
                 )
             data = data["scenario"]
         try:
@@ -458,7 +449,7 @@ def _unknown_keys_message(unknown: set[str]) -> str:
     keys = sorted(unknown, key=str)
     for key in keys[:3]:
         hint = _SYMBOL_TO_FIELD.get(key)
-        parts.append(f"{key!r} (did you mean {hint!r}?)" if hint else _short(key))
+        parts.append(f"{key!r} (did you mean {hint!r}?)" if hint else short_repr(key))
     if len(keys) > 3:
         parts.append(f"and {len(keys) - 3} more")
     valid = ", ".join(f.name for f in dataclasses.fields(Scenario))

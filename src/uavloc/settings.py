@@ -26,6 +26,27 @@ SolverPath = Literal["fast", "reference"]
 SOLVER_PATHS: tuple[str, ...] = ("fast", "reference")
 
 
+def short_repr(value: Any, limit: int = 60) -> str:
+    """``repr(value)``, cut to keep an error message on one short line."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def number_problem(value: Any) -> str:
+    """Why ``value`` is not a finite real number, or ``""`` if it is.
+
+    A bool is not a number; an integer beyond the float range (JSON and TOML integers have any
+    number of digits) is "too large a number" rather than an ``OverflowError`` deep inside.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return "must be a number"
+    try:
+        number = float(value)
+    except OverflowError:
+        return "is too large a number"
+    return "" if math.isfinite(number) else "must be finite"
+
+
 def check_solver_path(value: object) -> str:
     """Return ``value`` if it names a solver path, else raise a one-line :class:`ConfigError`."""
     if value not in SOLVER_PATHS:
@@ -48,9 +69,7 @@ def _fits(value: Any, hint: Any) -> str:
     if hint is int:
         return "" if isinstance(value, int) and not isinstance(value, bool) else "must be an integer"
     if hint is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            return "must be a number"
-        return "" if math.isfinite(value) else "must be finite"
+        return number_problem(value)
     if hint is str:
         return "" if isinstance(value, str) else "must be a string"
     return ""  # other field types are checked by the class itself
@@ -67,7 +86,7 @@ def check_fields(cls: type, values: Mapping[str, Any], where: str) -> None:
             raise ConfigError(f"{where}: unknown setting {key!r}; valid: {', '.join(sorted(fields))}")
         why = _fits(value, hints[key])
         if why:
-            raise ConfigError(f"{where}: {key} = {value!r} {why}")
+            raise ConfigError(f"{where}: {key} = {short_repr(value)} {why}")
 
 
 #: Largest file uavloc reads as input (a config, a scenario, a JSON request), bytes: far above any

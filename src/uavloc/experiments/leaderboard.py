@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from uavloc.experiments.limits import first_ring_waypoint, teleport_radius_m
 from uavloc.mission import MissionSettings
 from uavloc.scenario import Scenario
 
@@ -62,8 +63,6 @@ def teleport_bounds(episodes: Sequence[Mapping[str, Any]]) -> dict[TeleportKey, 
     NaN where the final region is empty, or where the bound cannot be flown (it never stops the
     report).
     """
-    from uavloc.experiments.limits import teleport_radius_m
-
     known = {f.name for f in dataclasses.fields(MissionSettings)}
     out: dict[TeleportKey, float] = {}
     for e in episodes:
@@ -144,8 +143,6 @@ def standings(
     reaching)``; ``first_hit[episode id]`` the first waypoint whose exact radius reaches the
     accuracy (inf if none); ``timing[group]`` the planning time's ``(median, p95)`` in ms.
     """
-    from uavloc.experiments.limits import first_ring_waypoint
-
     finals: dict[Group, dict[PairKey, float]] = defaultdict(dict)
     bounds: dict[Group, dict[PairKey, float]] = defaultdict(dict)
     counts: dict[Group, int] = defaultdict(int)
@@ -165,13 +162,11 @@ def standings(
     by_planner: dict[str, list[Group]] = defaultdict(list)
     for group in finals:
         by_planner[group[0]].append(group)
-    oracle = _pooled(finals, by_planner.get("oracle-ring", []))
+    pooled = {ref: _pooled(finals, by_planner[ref]) for ref in REFERENCES if ref in by_planner}
+    oracle = pooled.get("oracle-ring", {})
     rows = []
     for group, mine in finals.items():
-        wins = {}
-        for ref in REFERENCES:
-            if ref in by_planner and ref != group[0]:
-                wins[ref] = _win_rate(mine, _pooled(finals, by_planner[ref]))
+        wins = {ref: _win_rate(mine, theirs) for ref, theirs in pooled.items() if ref != group[0]}
         s = final_summary[group]
         rows.append(
             Standing(

@@ -40,9 +40,13 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from uavloc.errors import InputError
 from uavloc.experiments import leaderboard
 from uavloc.experiments.columns import EPISODE_COLUMNS, EPISODES_CSV, names
+from uavloc.experiments.outdir import output_dir
 from uavloc.experiments.store import Store
+from uavloc.planners import planner_class
+from uavloc.region import ConfidenceRegion
 from uavloc.scenario import Scenario
 
 CSV_COLUMNS: tuple[str, ...] = names(EPISODE_COLUMNS, EPISODES_CSV)
@@ -174,14 +178,10 @@ def build_report(
     still written and :class:`~uavloc.errors.IncompleteOutputError` says which is missing. With
     ``teleport``, the teleport bound is flown for every episode key (about 20 ms each).
     """
-    from uavloc.experiments.outdir import output_dir
-
     with Store(db, readonly=True) as store, store.snapshot():
         eps = store.episodes()
         wrows = store.waypoint_rows(_WAYPOINT_READ)
     if not eps:
-        from uavloc.errors import InputError
-
         raise InputError(f"{db} holds no finished episodes")
     with output_dir(out, OUTPUTS) as outputs:
         bounds = leaderboard.teleport_bounds(eps) if teleport else {}
@@ -401,8 +401,6 @@ def _typical_tracks(eps, fam_of, per_episode, board) -> tuple[Any, ...] | None:
     nearest its median final radius, beside the orbit's (or the next online planner's) on the
     same target and noise.
     """
-    from uavloc.planners import planner_class
-    from uavloc.region import ConfidenceRegion
 
     def online(planner: str) -> bool:
         try:

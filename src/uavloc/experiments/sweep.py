@@ -51,6 +51,7 @@ from uavloc.mission import MissionSettings, fly
 from uavloc.planners import BUILTIN_PLANNERS, make_planner, planner_class
 from uavloc.runtime import single_threaded_blas
 from uavloc.scenario import Point, Scenario
+from uavloc.settings import short_repr
 
 #: Limits of a sweep (docs/limits.md): random or listed targets, seeds per scenario and planner,
 #: scenarios of the grid, and episodes in all. A sweep streams its episodes, so these bound its
@@ -213,7 +214,7 @@ def parse_spec(table: dict[str, Any]) -> SweepSpec:
     if "planners" in table:
         names = table["planners"]
         if not isinstance(names, list) or not all(isinstance(p, str) for p in names):
-            raise ConfigError(f"[sweep] planners must be a list of planner names, got {_short(names)}")
+            raise ConfigError(f"[sweep] planners must be a list of planner names, got {short_repr(names)}")
         kwargs["planners"] = tuple(names)
     if "targets" in table:
         t = table["targets"]
@@ -239,18 +240,13 @@ def parse_spec(table: dict[str, Any]) -> SweepSpec:
     for key in ("seeds", "seed"):
         if key in table:
             if not isinstance(table[key], int) or isinstance(table[key], bool):
-                raise ConfigError(f"[sweep] {key} must be an integer, got {_short(table[key])}")
+                raise ConfigError(f"[sweep] {key} must be an integer, got {short_repr(table[key])}")
             kwargs[key] = table[key]
     grid = table.get("grid", {})
     if not isinstance(grid, dict):
         raise ConfigError("[sweep.grid] must be a table of scenario field = [values]")
     kwargs["grid"] = {k: tuple(v) if isinstance(v, list) else (v,) for k, v in grid.items()}
     return SweepSpec(**kwargs)
-
-
-def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def load_sweep(data: dict[str, Any], source: str, overrides: dict[str, Any]) -> tuple[RunConfig, SweepSpec]:

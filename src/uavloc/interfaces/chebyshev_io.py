@@ -37,6 +37,7 @@ from uavloc.errors import InputError
 from uavloc.region import ConfidenceRegion, chebyshev_circle, relaxed_circle
 from uavloc.scenario import Scenario
 from uavloc.sensing import confidence_interval
+from uavloc.settings import number_problem
 
 METHODS = ("fast", "sdp")
 
@@ -71,14 +72,10 @@ def parse_json(text: str) -> Any:
 
 def _number(value: Any, where: str) -> float:
     """A finite JSON number within +-MAX_ABS_M, as float, or a one-line error naming ``where``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"{where} must be a number, got {json.dumps(value)[:40]}")
-    try:
-        x = float(value)
-    except OverflowError:
-        raise InputError(f"{where} is too large a number") from None
-    if not math.isfinite(x):
-        raise InputError(f"{where} must be finite")
+    why = number_problem(value)
+    if why:
+        raise InputError(f"{where} {why}, got {json.dumps(value)[:40]}")
+    x = float(value)
     if abs(x) > MAX_ABS_M:
         raise InputError(f"{where} = {x:.3g} m is beyond the supported +-{MAX_ABS_M:.0e} m")
     return x

@@ -16,6 +16,7 @@ from typing import Any
 from uavloc.errors import InputError
 from uavloc.online import MAX_MEASUREMENTS
 from uavloc.scenario import MAX_SAMPLES
+from uavloc.settings import number_problem, short_repr
 
 #: Longest request line read, bytes; a longer line is answered with an error and skipped.
 MAX_LINE_BYTES = 1 << 20
@@ -124,12 +125,10 @@ def measure_args(fields: dict[str, Any], where: str = "measure") -> MeasureArgs:
     waypoint = None
     if has_wp:
         wp = fields["waypoint"]
-        if (
-            not isinstance(wp, list)
-            or len(wp) != 2
-            or not all(_is_number(v) and math.isfinite(v) for v in wp)
-        ):
-            raise ProtocolError(f"{where}: 'waypoint' must be [x, y], two finite numbers (m); got {wp!r}")
+        if not isinstance(wp, list) or len(wp) != 2 or any(number_problem(v) for v in wp):
+            raise ProtocolError(
+                f"{where}: 'waypoint' must be [x, y], two finite numbers (m); got {short_repr(wp)}"
+            )
         waypoint = [float(v) for v in wp]
     if "ranges" not in fields:
         raise ProtocolError(f"{where}: missing 'ranges', the list of slant-range samples (metres)")
@@ -143,7 +142,10 @@ def measure_args(fields: dict[str, Any], where: str = "measure") -> MeasureArgs:
         if v is None:
             values.append(math.nan)  # a missing sample; dropped by the screening, with a warning
         elif _is_number(v):
-            values.append(float(v))
+            try:
+                values.append(float(v))
+            except OverflowError:  # an integer beyond the float range: infinite, dropped by the screening
+                values.append(math.inf if v > 0 else -math.inf)
         else:
             raise ProtocolError(f"{where}: 'ranges' holds {v!r}; samples are numbers or null")
     position = fields["position"] if has_pos else None
@@ -188,7 +190,7 @@ def string_field(fields: dict[str, Any], key: str, where: str, required: bool = 
 def number_field(fields: dict[str, Any], key: str, where: str, default: float, minimum: float) -> float:
     """A finite number of at least ``minimum`` (``default`` if absent)."""
     value = fields.get(key, default)
-    if not _is_number(value) or not math.isfinite(value) or value < minimum:
+    if number_problem(value) or value < minimum:
         raise ProtocolError(f"{where}: '{key}' must be a finite number >= {minimum:g}, got {value!r}")
     return float(value)
 

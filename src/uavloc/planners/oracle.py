@@ -20,7 +20,7 @@ from typing import ClassVar
 import numpy as np
 
 from uavloc.planners.base import Observation, Plan, Planner
-from uavloc.planners.stepset import toward
+from uavloc.planners.stepset import in_area, toward
 from uavloc.scenario import Scenario
 from uavloc.sensing import best_ground_distance_m
 
@@ -56,7 +56,7 @@ class OracleRingPlanner(Planner):
             turn = math.remainder(k * GOLDEN_HALF_TURN_RAD, 2.0 * math.pi)
             turn = math.copysign(min(abs(turn), reach), turn)  # toward it along the ring, if far
             goal = self._ring_point(target, bearing + turn)
-            if _in_area(goal, sc):
+            if in_area(goal, sc):
                 return Plan(goal, "ring")
         return Plan(previous.copy(), "ring")  # no ring point within a step lies in the area
 
@@ -69,8 +69,7 @@ class OracleRingPlanner(Planner):
         radial = math.atan2(offset[1], offset[0]) if np.any(offset) else 0.0
         bearings = radial + np.radians(np.arange(-180.0, 180.0, 0.5))  # includes the radial one
         points = target + self._ring_m * np.stack([np.cos(bearings), np.sin(bearings)], axis=1)
-        lx, ly = sc.area_m
-        inside = (points[:, 0] >= 0.0) & (points[:, 0] <= lx) & (points[:, 1] >= 0.0) & (points[:, 1] <= ly)
+        inside = in_area(points, sc)
         if not inside.any():  # the whole ring lies outside the area: get as near as the area allows
             return self._ring_point(target, radial)
         dist = np.where(inside, np.hypot(*(points - previous).T), np.inf)
@@ -79,8 +78,3 @@ class OracleRingPlanner(Planner):
 
 #: Golden-angle bearings tried for the next ring point before hovering.
 _GOLDEN_TRIES = 12
-
-
-def _in_area(point: np.ndarray, sc: Scenario) -> bool:
-    lx, ly = sc.area_m
-    return bool(0.0 <= point[0] <= lx and 0.0 <= point[1] <= ly)

@@ -36,6 +36,12 @@ def infeasibility(waypoint_m: ArrayLike, previous_m: ArrayLike, scenario: Scenar
     return ""
 
 
+def in_area(points_m: ArrayLike, scenario: Scenario) -> NDArray[np.bool_]:
+    """Whether each point (rows of ``points_m``, or one point) lies in ``[0, L_x] x [0, L_y]``."""
+    p = np.asarray(points_m, dtype=float)
+    return np.all((p >= 0.0) & (p <= np.asarray(scenario.area_m, dtype=float)), axis=-1)
+
+
 def project_to_step_set(point_m: ArrayLike, previous_m: ArrayLike, scenario: Scenario) -> FloatArray:
     """Return the point of ``U_n(previous_m)`` nearest to ``point_m``, exactly.
 
