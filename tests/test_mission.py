@@ -93,3 +93,16 @@ def test_one_seed_sequence_flies_the_same_mission_twice():
     b = fly(sc, make_planner("orbit"), root, MissionSettings(estimator="exact", score_ml=False))
     assert [r.outer for r in a.records] == [r.outer for r in b.records]
     assert root.n_children_spawned == 0
+
+
+@pytest.mark.parametrize("name", ["orbit", "exact", "oracle-ring", "alg2", "crb", "lawnmower"])
+def test_confidence_one_flies_unbounded_regions(name):
+    """alpha = 1 is allowed (docs/decisions.md): every interval is unbounded, so is every region."""
+    from uavloc.sensing import best_ground_distance_m
+
+    sc = Scenario.paper().replace(confidence=1.0, num_waypoints=3)
+    assert best_ground_distance_m(sc) == pytest.approx(sc.altitude_m / np.sqrt(2.0))
+    res = fly(sc, make_planner(name), 4, MissionSettings(estimator="exact", score_ml=False))
+    assert len(res.records) == sc.num_initial + sc.num_waypoints
+    for summary in res.summaries:
+        assert summary.exact.radius_m == np.inf and summary.relaxed.status == "unbounded"

@@ -1,6 +1,7 @@
 """The online session: one loop with the simulator, the fault rules, the repair, exact replay."""
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -371,6 +372,30 @@ def test_load_reports_a_replay_that_diverged(tmp_path):
     (tmp_path / "bad.jsonl").write_text('{"op": "measure"}\n')
     with pytest.raises(InputError, match="starts with its 'start' line"):
         OnlinePlanner.load(tmp_path / "bad.jsonl")
+
+
+def test_a_damaged_log_is_an_error_naming_its_line(tmp_path):
+    session, _ = _session(planner=make_planner("orbit"))
+    session.next_waypoint()
+    session.save(tmp_path / "s.jsonl")
+    header, *events = [json.loads(line) for line in (tmp_path / "s.jsonl").read_text().splitlines()]
+
+    def load(header, events):
+        path = tmp_path / "damaged.jsonl"
+        path.write_text("".join(json.dumps(x) + "\n" for x in [header, *events]))
+        return OnlinePlanner.load(path)
+
+    no_ranges = [{k: v for k, v in events[0].items() if k != "ranges"}, *events[1:]]
+    with pytest.raises(InputError, match=r"^line 2: a malformed measure event \('ranges'\)$"):
+        load(header, no_ranges)
+    short_waypoint = [*events[:-1], {**events[-1], "waypoint": [1.0]}]
+    with pytest.raises(InputError, match=f"^line {len(events) + 1}: the logged waypoint must be a pair"):
+        load(header, short_waypoint)
+    with pytest.raises(InputError, match="header is incomplete or malformed"):
+        load({**header, "seed": {**header["seed"], "entropy": -5}}, events)
+    for tolerance in (10**400, True, math.inf, -1.0):
+        with pytest.raises(ConfigError, match=r"position_tolerance_m = .* must be a finite number >= 0"):
+            load({**header, "position_tolerance_m": tolerance}, events)
 
 
 def test_waypoints_beyond_the_scenarios_n_are_planned_with_a_warning():

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from uavloc.errors import ConfigError, InputError
+from uavloc.errors import ConfigError, InputError, UavlocError
 from uavloc.estimation import RangeStats, ml_estimate
 from uavloc.intake import MIN_SAMPLES, as_point, as_samples, order_key, screen_samples
 from uavloc.planners.base import Observation, Plan, Planner
@@ -300,8 +300,10 @@ class OnlinePlanner:
         seed: int | np.random.SeedSequence = 0,
         position_tolerance_m: float = 5.0,
     ) -> None:
-        if not (isinstance(position_tolerance_m, (int, float)) and position_tolerance_m >= 0):
-            raise ConfigError(f"position_tolerance_m = {position_tolerance_m!r} must be a number >= 0")
+        if number_problem(position_tolerance_m) or position_tolerance_m < 0:
+            raise ConfigError(
+                f"position_tolerance_m = {short_repr(position_tolerance_m)} must be a finite number >= 0"
+            )
         self.scenario = scenario
         self.planner = planner
         self.origin = origin
@@ -613,17 +615,20 @@ class OnlinePlanner:
         for number, event in enumerate(events, start=2):
             op = event.get("op")
             if op == "measure":
-                session.add_measurement(event["waypoint"], event["ranges"], event.get("seq"))
+                try:
+                    session.add_measurement(event["waypoint"], event["ranges"], event.get("seq"))
+                except (KeyError, TypeError, ValueError) as exc:  # InputError is a ValueError
+                    raise InputError(f"line {number}: a malformed measure event ({exc})") from None
             elif op == "next":
                 got = session.next_waypoint().waypoint_m
-                logged = np.asarray(event.get("waypoint", got), dtype=float)
+                logged = as_point(event.get("waypoint", got), f"line {number}: the logged waypoint")
                 if not np.array_equal(got, logged):
                     notes.append(
                         f"line {number}: the replayed waypoint ({got[0]:.3f}, {got[1]:.3f}) differs from the "
                         f"logged ({logged[0]:.3f}, {logged[1]:.3f}); the software changed since"
                     )
             else:
-                raise InputError(f"line {number}: unknown event {op!r} in a session log")
+                raise InputError(f"line {number}: unknown event {short_repr(op)} in a session log")
         session.restore_notes = tuple(notes)
         return session
 
@@ -646,7 +651,9 @@ class OnlinePlanner:
             origin = None if header.get("origin") is None else GeoOrigin(**_origin_args(header["origin"]))
             seed = _seed_from_state(header["seed"])
             tolerance = header["position_tolerance_m"]
-        except (KeyError, TypeError) as exc:
+        except UavlocError:
+            raise
+        except (KeyError, TypeError, ValueError, OverflowError) as exc:
             raise InputError(f"the session log's header is incomplete or malformed ({exc})") from None
         return cls(scenario, planner, origin, settings=mission, seed=seed, position_tolerance_m=tolerance)
 

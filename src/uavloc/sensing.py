@@ -16,6 +16,7 @@ passed in.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -245,9 +246,13 @@ def best_ground_distance_m(scenario: Scenario) -> float:
     The ground width grows like ``D^3 / rho`` (the slant half-width ``t eta D^2 / sqrt(M)`` divided
     by ``dD/drho = rho / D``), so it is smallest near ``rho = h / sqrt(2)`` when the annulus is thin
     (70.7 m for Table I); the exact minimum depends on ``h``, ``alpha`` and ``M`` and is found
-    numerically here.
+    numerically here. At confidence 1 (``t`` infinite) every annulus is the whole plane; the
+    thin-annulus limit ``h / sqrt(2)`` is returned.
     """
     from scipy.optimize import minimize_scalar
+
+    if not math.isfinite(scenario.t_quantile):
+        return scenario.altitude_m / math.sqrt(2.0)
 
     def width(rho: float) -> float:
         inner, outer = expected_annulus_m(rho, scenario)

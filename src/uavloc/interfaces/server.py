@@ -50,7 +50,10 @@ class Server:
             contents = read_journal(journal_path, repair=True)
             self._notes += contents.notes
             if contents.header is not None and contents.active:
-                self.session = OnlinePlanner.replay(contents.header, contents.events)
+                try:
+                    self.session = OnlinePlanner.replay(contents.header, contents.events)
+                except UavlocError as exc:  # its line numbers count from the session's header
+                    raise type(exc)(f"the journal {str(journal_path)!r}, its active session: {exc}") from None
                 self._journaled = len(self.session.log)
                 here = self.session.position_m
                 where = "" if here is None else f", the UAV at ({here[0]:.1f}, {here[1]:.1f}) m"

@@ -232,6 +232,8 @@ def boundary_arcs(region: ConfidenceRegion) -> Arcs:
     circ_outer[: int(has_outer.sum())] = True
     circ_c = centers[circ_ann]
     n_circ = len(circ_r)
+    if n_circ == 0:  # no finite outer radius and no inner circle: the whole plane, unbounded
+        return _empty_arcs(region)
     annuli = _Annuli(centers, inner, outer, mult, level, tol)
 
     # Circles are swept in chunks, so memory stays O(chunk x K) for regions of thousands of annuli.
@@ -535,7 +537,7 @@ def area_m2(region: RegionLike) -> float:
     """
     arcs = arcs_of(region)
     if arcs.count == 0:
-        return 0.0 if arcs.region.is_bounded or len(arcs.region) > 0 else math.inf
+        return 0.0 if arcs.region.is_bounded else math.inf  # empty, or the whole plane
     if not arcs.region.is_bounded:
         return math.inf
     c = arcs.centers_m - arcs.centers_m.mean(axis=0)
