@@ -4,6 +4,8 @@ import csv
 import io
 import json
 import math
+import os
+import shutil
 import socket
 import subprocess
 import sys
@@ -216,6 +218,22 @@ def test_bad_input_is_one_line_and_exit_status_2(repro_dir, tmp_path, capsys):
     assert "--origin LAT,LON,ALT is needed" in _error_of(capsys, journal, *common)
     assert "does not match the journal's planner" in _error_of(
         capsys, journal, "--scheme", "alg2", "--origin", ORIGIN_ARG, *common
+    )
+    for fmt in ("qgc-wpl", "qgc-plan", "geojson"):  # an altitude that would give NaN latitudes
+        assert "origin alt = 1e+300 m is outside" in _error_of(
+            capsys, repro_dir, "--scheme", "alg2", "--origin", "45,7,1e300", "--format", fmt, "--out", out
+        )
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    assert "is a FIFO" in _error_of(capsys, fifo, "--origin", ORIGIN_ARG, *common)
+    assert "is a character device" in _error_of(capsys, "/dev/zero", "--origin", ORIGIN_ARG, *common)
+    huge = tmp_path / "huge"
+    shutil.copytree(repro_dir, huge)
+    summary = json.loads((huge / "summary.json").read_text())
+    summary["config"]["scenario"]["altitude_m"] = 10**400
+    (huge / "summary.json").write_text(json.dumps(summary))
+    assert "altitude_m (h) = 1000" in _error_of(
+        capsys, huge, "--scheme", "alg2", "--origin", ORIGIN_ARG, *common
     )
     assert not out.exists()
 

@@ -407,3 +407,40 @@ def test_nul_byte_in_an_argument(capsys):
         code, _, err = run(capsys, *args)
         assert code == 2
         one_line(err, "contains a NUL byte")
+
+
+# ------------------------------------------------------------------ atomic writes of single files
+def test_an_atomic_write_goes_through_links_keeps_modes_and_replaces_only_files(tmp_path, monkeypatch):
+    from uavloc.errors import InputError, StorageError
+    from uavloc.settings import write_text_atomically
+
+    target = tmp_path / "mission.plan"
+    target.write_text("old")
+    target.chmod(0o640)
+    link = tmp_path / "link.plan"
+    link.symlink_to(target)
+    write_text_atomically(link, "new", "--out")
+    assert link.is_symlink() and target.read_text() == "new"  # written through, the link kept
+    assert target.stat().st_mode & 0o777 == 0o640
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    for path, message in (
+        (fifo, "exists and is not a regular file"),
+        (tmp_path, "is a directory"),
+        (tmp_path / "none" / "x", "does not exist"),
+    ):
+        with pytest.raises(InputError, match=message):
+            write_text_atomically(path, "x", "--out")
+    assert Path(fifo).is_fifo()  # left as it was
+
+    def no_space(src, dst):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "replace", no_space)
+    with pytest.raises(StorageError, match="No space left on device; the existing file is unchanged"):
+        write_text_atomically(target, "newer", "--out")
+    assert target.read_text() == "new" and sorted(p.name for p in tmp_path.iterdir()) == [
+        "fifo",
+        "link.plan",
+        "mission.plan",
+    ]  # no temporary file left

@@ -450,7 +450,31 @@ def test_save_writes_a_session_that_loads(tmp_path):
     assert r["ok"] and r["events"] == 4
     assert OnlinePlanner.load(tmp_path / "s.jsonl").next_waypoint().waypoint_m.tolist() == nxt["waypoint"]
     bad = server.handle(_line_of({"op": "save", "path": str(tmp_path / "no" / "s.jsonl")}))
-    assert not bad["ok"] and "cannot write" in bad["error"]
+    assert not bad["ok"] and "does not exist" in bad["error"]
+
+
+def test_a_file_that_is_not_a_journal_is_refused_and_left_as_it_was(tmp_path):
+    from uavloc.errors import InputError
+
+    for name, content in (
+        ("notes.txt", b"my notes\n"),
+        ("one.txt", b"one line"),
+        ("obj.json", b'{"op": "next"}\n'),
+    ):
+        path = tmp_path / name
+        path.write_bytes(content)
+        with pytest.raises(InputError, match=r"is not a uavloc journal .* it was left unchanged"):
+            Server(path, io.StringIO())
+        assert path.read_bytes() == content
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    with pytest.raises(InputError, match="is a FIFO"):
+        Server(fifo, io.StringIO())
+    torn = tmp_path / "torn.jsonl"  # the first write cut short by a crash: a journal, repaired
+    torn.write_bytes(b'{"op": "sta')
+    log = io.StringIO()
+    assert Server(torn, log).session is None and torn.read_bytes() == b""
+    assert "skipped the torn last line 1" in log.getvalue()
 
 
 def test_a_journal_that_cannot_be_written_stops_the_planner(tmp_path, monkeypatch):

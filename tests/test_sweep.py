@@ -236,6 +236,18 @@ def test_config_tables_are_validated():
     # TOML integers have any number of digits: beyond the float range is refused, not an overflow
     with pytest.raises(ConfigError, match=r"radius_m = 1000.*\.\.\. is too large a number$"):
         parse_config({"planners": {"orbit": {"radius_m": 10**400}}})
+    # Settings whose work grows with them have limits (docs/limits.md), so a step stays bounded.
+    for table, fragment in (
+        ({"mission": {"projection_samples": 10**11}}, "projection_samples = 100000000000 must be in [1, "),
+        ({"planners": {"alg2": {"samples": 10**9}}}, "samples = 1000000000 must be in [1, 100,000]"),
+        ({"planners": {"alg1": {"max_iter": 10**9}}}, "max_iter must be in [1, 10,000]"),
+        ({"planners": {"crb": {"grid_step_m": 0.01}}}, "grid_step_m = 0.01 must be >= 5 m"),
+        ({"planners": {"lawnmower": {"lane_spacing_m": 1e-9}}}, "lane_spacing_m = 1e-09 must be >= 1 m"),
+        ({"planners": {"exact": {"ring_factors": [10**400]}}}, "which is too large a number"),
+    ):
+        with pytest.raises(ConfigError) as info:
+            parse_config(table)
+        assert fragment in str(info.value), info.value
     assert np.isclose(
         parse_config({"planners": {"orbit": {"radius_m": 50.0}}}).planner("orbit").settings.radius_m, 50.0
     )

@@ -31,8 +31,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
-import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -53,12 +51,21 @@ from uavloc.region.exact import Arcs, Circle, add_annulus, boundary_arcs, farthe
 from uavloc.region.relaxed import RelaxedCircle
 from uavloc.scenario import Scenario
 from uavloc.sensing import RangeInterval, confidence_interval
-from uavloc.settings import SolverPath, check_solver_path, number_problem, short_repr
+from uavloc.settings import (
+    MAX_DRAWS,
+    SolverPath,
+    check_solver_path,
+    number_problem,
+    short_repr,
+    write_text_atomically,
+)
 
 FloatArray = NDArray[np.float64]
 
 #: Most measurements one session accepts (the exact geometry of a repaired region is O(K^2)).
 MAX_MEASUREMENTS = 1_000
+#: The origin's altitude bound, metres (above and below the datum): the ground, not orbit.
+MAX_ORIGIN_ALT_M = 100_000.0
 #: Format name and version of a session log (``save`` files and journals).
 LOG_FORMAT, LOG_VERSION = "uavloc-session", 1
 
@@ -100,8 +107,10 @@ class MissionSettings:
         check_solver_path(self.solver_path)
         if self.estimator not in ESTIMATORS:
             raise ConfigError(f"estimator = {self.estimator!r} must be 'sampling' or 'exact'")
-        if self.projection_samples < 1:
-            raise ConfigError(f"projection_samples = {self.projection_samples} must be >= 1")
+        if not 1 <= self.projection_samples <= MAX_DRAWS:
+            raise ConfigError(
+                f"projection_samples = {short_repr(self.projection_samples)} must be in [1, {MAX_DRAWS:,}]"
+            )
         if self.relaxed_method not in ("fast", "sdp"):
             raise ConfigError(f"relaxed_method = {self.relaxed_method!r} must be 'fast' or 'sdp'")
         for name in ("score_ml", "repair_empty"):
@@ -133,6 +142,10 @@ class GeoOrigin:
         why = number_problem(self.alt_m)
         if why:
             raise InputError(f"origin alt (metres) {why}, got {short_repr(self.alt_m)}")
+        if abs(self.alt_m) > MAX_ORIGIN_ALT_M:
+            raise InputError(
+                f"origin alt = {self.alt_m:g} m is outside [-{MAX_ORIGIN_ALT_M:g}, {MAX_ORIGIN_ALT_M:g}] m"
+            )
         for name in ("lat_deg", "lon_deg", "alt_m"):
             object.__setattr__(self, name, float(getattr(self, name)))
 
@@ -577,17 +590,8 @@ class OnlinePlanner:
 
     def save(self, path: str | Path) -> None:
         """Write the session's log (its header, then one line per event) to ``path``, atomically."""
-        path = Path(path)
         text = "".join(json.dumps(line, allow_nan=False) + "\n" for line in [self.header(), *self._log])
-        try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent if str(path.parent) else ".")
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                fh.write(text)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        except OSError as exc:
-            raise InputError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from None
+        write_text_atomically(path, text, "session file")
 
     @classmethod
     def load(cls, path: str | Path, planner: Planner | None = None) -> OnlinePlanner:

@@ -7,22 +7,29 @@ the table and key, instead of a failure deep inside a solver.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import os
 import stat
+import tempfile
 import tomllib
 import typing
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, BinaryIO, Literal
 
-from uavloc.errors import ConfigError, UavlocError
+from uavloc.errors import ConfigError, InputError, StorageError, UavlocError
 
 #: How every per-waypoint computation is solved: ``"fast"`` (dedicated exact solvers, the default)
 #: or ``"reference"`` (the straightforward cvxpy formulation of each step, as the paper states it).
 #: The two make the same decisions; the tests check it step by step.
 SolverPath = Literal["fast", "reference"]
+
+#: Most Gaussian draws of one sampling step (the projection's, SCA's extreme point): memory, time.
+MAX_DRAWS = 100_000
+#: Most iterations of one planning step's loop (SCA, ACO): a step must end within its hover.
+MAX_ITERATIONS = 10_000
 SOLVER_PATHS: tuple[str, ...] = ("fast", "reference")
 
 
@@ -72,6 +79,11 @@ def _fits(value: Any, hint: Any) -> str:
         return number_problem(value)
     if hint is str:
         return "" if isinstance(value, str) else "must be a string"
+    if origin is tuple and typing.get_args(hint)[1:] == (Ellipsis,):  # tuple[X, ...]: each element
+        if not isinstance(value, (list, tuple)):
+            return "must be a list"
+        element = typing.get_args(hint)[0]
+        return next((f"holds {short_repr(v)}, which {why}" for v in value if (why := _fits(v, element))), "")
     return ""  # other field types are checked by the class itself
 
 
@@ -156,6 +168,59 @@ def read_bytes(
     if len(data) > limit:  # it grew while being read
         raise error(f"{what} {str(path)!r} is over the limit of {limit:,} bytes (docs/limits.md)")
     return data
+
+
+def write_text_atomically(
+    path: str | Path, text: str, what: str = "file", error: type[UavlocError] = InputError
+) -> None:
+    """Write ``text`` to ``path`` all at once: a reader sees the old file or the new one, never half.
+
+    The text goes to a synced temporary file beside the target, which is then renamed over it. An
+    existing target must be a regular file: a symlink is written through (the link stays), and a
+    directory, FIFO or device is refused with ``error`` instead of being replaced. The file keeps
+    its mode (a new one gets the umask's, as ``open`` would). If writing fails (a full disk, no
+    permission), the temporary file is removed, the target is as it was, and a
+    :class:`StorageError` says so.
+    """
+    given = os.fspath(path)
+    if "\0" in given:
+        raise error(f"{what} path {given!r} contains a NUL byte")
+    target = Path(os.path.realpath(given))  # through symlinks: the link itself is kept
+    try:
+        st = os.stat(target)
+    except FileNotFoundError:
+        st = None
+    except OSError as exc:
+        raise error(f"cannot write {what} {given!r}: {os_reason(exc)}") from None
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        raise error(f"{what} {given!r} is a directory; give a file name")
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        raise error(f"{what} {given!r} exists and is not a regular file; it was left unchanged")
+    if not target.parent.is_dir():
+        raise error(f"{what} {given!r}: the directory {str(target.parent)!r} does not exist")
+    if st is not None:
+        mode = stat.S_IMODE(st.st_mode)
+    else:
+        umask = os.umask(0)
+        os.umask(umask)
+        mode = 0o666 & ~umask
+    kept = "the existing file is unchanged" if st is not None else "nothing was written"
+    tmp = None
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, mode)
+        os.replace(tmp, target)
+        tmp = None
+    except OSError as exc:
+        raise StorageError(f"cannot write {what} {given!r}: {os_reason(exc)}; {kept}") from None
+    finally:
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
 
 
 def decode_utf8(data: bytes, what: str, error: type[UavlocError] = ConfigError) -> str:

@@ -464,25 +464,14 @@ def scenario(
     """Print or write a scenario as TOML, Table I by default."""
     import tomli_w
 
-    from uavloc.errors import StorageError
     from uavloc.scenario import Scenario
-    from uavloc.settings import os_reason
+    from uavloc.settings import write_text_atomically
 
     sc = Scenario.load_toml(config) if config else Scenario.paper()
     if out is not None:
-        if "\0" in str(out):
-            raise InputError(f"--out {str(out)!r} contains a NUL byte")
-        if out.is_dir():
-            raise InputError(f"--out {str(out)!r} is a directory; give a file name")
-        if out.exists() and not force:
+        if out.exists() and not out.is_dir() and not force:
             raise InputError(f"--out {str(out)!r} exists; add --force to overwrite it")
-        if not out.parent.is_dir():
-            raise InputError(f"--out {str(out)!r}: the directory {str(out.parent)!r} does not exist")
-        try:
-            _write_atomically(out, tomli_w.dumps(sc.to_dict()))
-        except OSError as exc:
-            kept = "the existing file is unchanged" if out.exists() else "nothing was written"
-            raise StorageError(f"cannot write {str(out)!r}: {os_reason(exc)}; {kept}") from None
+        write_text_atomically(out, tomli_w.dumps(sc.to_dict()), "--out")
         print(f"wrote {out}")
         return
     print(tomli_w.dumps(sc.to_dict()), end="")
@@ -490,20 +479,6 @@ def scenario(
         f"# derived: eta = {sc.eta_per_m:.6g} 1/m, step = {sc.step_m:g} m, K = {sc.num_annuli} intervals, "
         f"t = {sc.t_quantile:.4f}, Pr(p_s in S_N) = {sc.expected_coverage:.4f}"
     )
-
-
-def _write_atomically(path: Path, text: str) -> None:
-    """Write ``text`` to a temporary file beside ``path`` and move it into place: never half a file."""
-    import tempfile
-
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 from uavloc.interfaces.field import register as _register_field_commands  # noqa: E402 - after app

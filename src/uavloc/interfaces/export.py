@@ -25,9 +25,6 @@ text format; MAVLink carries them as degE7 integers (7 decimals).
 from __future__ import annotations
 
 import json
-import os
-import tempfile
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -150,19 +147,3 @@ def render(track: Track, origin: GeoOrigin, fmt: str) -> str:
         return qgc_wpl(track, origin)
     doc = qgc_plan(track, origin) if fmt == "qgc-plan" else geojson(track, origin)
     return json.dumps(doc, indent=2, allow_nan=False) + "\n"
-
-
-def write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` all at once (a reader never sees half a file)."""
-    if path.is_dir():
-        raise InputError(f"--out {str(path)!r} is a directory; give a file name")
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError(f"--out {str(path)!r}: the directory {str(parent)!r} does not exist")
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=parent)
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise InputError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from None

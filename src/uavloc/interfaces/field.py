@@ -57,9 +57,10 @@ def register(app: typer.Typer) -> None:
         ] = None,
     ) -> None:
         """Write a mission's waypoints for QGroundControl, Mission Planner, MAVSDK or GIS tools."""
-        from uavloc.interfaces.export import FORMATS, render, write_text
+        from uavloc.interfaces.export import FORMATS, render
         from uavloc.interfaces.geo import parse_origin
         from uavloc.interfaces.tracks import read_track
+        from uavloc.settings import write_text_atomically
 
         if fmt not in FORMATS:
             raise InputError(f"--format must be one of {', '.join(FORMATS)}, got {fmt!r}")
@@ -68,5 +69,5 @@ def register(app: typer.Typer) -> None:
         home = home or track.origin
         if home is None:
             raise InputError("--origin LAT,LON,ALT is needed: the source holds no origin")
-        write_text(out, render(track, home, fmt))
+        write_text_atomically(out, render(track, home, fmt), "--out")
         print(f"wrote {out}: {len(track.waypoints_m)} waypoints of {track.scheme} as {fmt}")

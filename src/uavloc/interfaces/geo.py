@@ -10,7 +10,6 @@ conversions account for; nothing is approximated here.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -18,6 +17,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from uavloc.errors import InputError
 from uavloc.online import GeoOrigin
+from uavloc.settings import number_problem, short_repr
+
+#: Waypoints farther than this from the origin (east or north) have no geodetic position here.
+MAX_LOCAL_M = 1e6
 
 FloatArray = NDArray[np.float64]
 
@@ -70,10 +73,15 @@ def to_geodetic(points_m: ArrayLike, altitude_m: float, origin: GeoOrigin) -> tu
     """
     pm = _pymap3d()
     p = np.asarray(points_m, dtype=float).reshape(-1, 2)
+    if not np.all(np.abs(p) <= MAX_LOCAL_M):
+        raise InputError(f"a waypoint is beyond +-{MAX_LOCAL_M:.0e} m of the origin: no geodetic position")
     lat, lon, alt = pm.enu2geodetic(
         p[:, 0], p[:, 1], np.full(len(p), float(altitude_m)), origin.lat_deg, origin.lon_deg, origin.alt_m
     )
-    return tuple(np.atleast_1d(v).astype(float) for v in (lat, lon, alt))
+    out = tuple(np.atleast_1d(v).astype(float) for v in (lat, lon, alt))
+    if not all(np.all(np.isfinite(v)) for v in out):
+        raise InputError(f"the geodetic position of a waypoint is not finite (altitude {altitude_m:g} m)")
+    return out
 
 
 def to_local(lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike, origin: GeoOrigin) -> FloatArray:
@@ -105,8 +113,8 @@ def position_to_local(value: Any, altitude_m: float, origin: GeoOrigin | None) -
     nums = []
     for key in ("lat", "lon", "alt"):
         v = value.get(key, origin.alt_m + altitude_m)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise InputError(f"position {key} must be a finite number, got {v!r}")
+        if number_problem(v):
+            raise InputError(f"position {key} must be a finite number, got {short_repr(v)}")
         nums.append(float(v))
     if abs(nums[0]) > 90 or abs(nums[1]) > 180:
         raise InputError(f"position ({nums[0]}, {nums[1]}) is not a latitude and longitude in degrees")

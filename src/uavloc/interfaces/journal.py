@@ -18,6 +18,12 @@ from pathlib import Path
 from typing import Any
 
 from uavloc.errors import InputError
+from uavloc.settings import read_bytes
+
+#: The largest journal read back at start-up (many missions of many samples fit in it).
+MAX_JOURNAL_BYTES = 256 * 1024 * 1024
+#: How every session's first line starts (``json.dumps`` of :meth:`OnlinePlanner.header`).
+_START = b'{"op": "start"'
 
 
 @dataclass(frozen=True)
@@ -50,12 +56,9 @@ def read_journal(path: Path, repair: bool = False) -> JournalContents:
     InputError
         A line other than the last is not a JSON object, or the file does not start a session.
     """
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
+    if not os.path.lexists(path):
         return JournalContents(None, [], False, ())
-    except OSError as exc:
-        raise InputError(f"cannot read the journal {str(path)!r}: {exc.strerror or exc}") from None
+    data = read_bytes(path, "the journal", InputError, MAX_JOURNAL_BYTES)  # a FIFO or device is refused
     lines = data.split(b"\n")
     tail = lines.pop()  # the bytes after the last newline: empty unless the last write was torn
     notes: list[str] = []
@@ -79,6 +82,13 @@ def read_journal(path: Path, repair: bool = False) -> JournalContents:
         notes.append(
             f"skipped the torn last line {len(lines) + 1} of the journal {str(path)!r} (cut short by a crash)"
         )
+    # Checked before any repair, so a file that is not a journal is never cut.
+    first_write_torn = not items and data[: len(_START)] == _START[: len(data)]
+    if data and not first_write_torn and not (items and items[0].get("op") == "start"):
+        raise InputError(
+            f"{str(path)!r} is not a uavloc journal (it does not start with a 'start' line); "
+            "it was left unchanged"
+        )
     if repair and good_bytes < len(data):
         try:
             with path.open("r+b") as fh:
@@ -87,8 +97,6 @@ def read_journal(path: Path, repair: bool = False) -> JournalContents:
                 os.fsync(fh.fileno())
         except OSError as exc:
             raise InputError(f"cannot repair the journal {str(path)!r}: {exc.strerror or exc}") from None
-    if items and items[0].get("op") != "start":
-        raise InputError(f"the journal {str(path)!r} does not start with a 'start' line")
     starts = [i for i, item in enumerate(items) if item["op"] == "start"]
     if not starts:
         return JournalContents(None, [], False, tuple(notes))
@@ -110,6 +118,8 @@ class Journal:
     def __init__(self, path: Path) -> None:
         self.path = path
         created = not path.exists()
+        if path.is_dir() or (not created and not path.is_file()):
+            raise InputError(f"the journal {str(path)!r} is not a regular file")
         try:
             self._fh = path.open("ab")
             if created:

@@ -17,10 +17,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from uavloc.errors import InputError, UavlocError
+from uavloc.errors import InputError, ScenarioError, UavlocError
 from uavloc.intake import flight_order
 from uavloc.interfaces.journal import read_journal
 from uavloc.online import GeoOrigin
+from uavloc.scenario import Scenario
 from uavloc.settings import read_text
 
 FloatArray = NDArray[np.float64]
@@ -72,13 +73,15 @@ def read_track(source: Path, scheme: str | None) -> Track:
 
 
 def _scenario_numbers(scenario: Any, where: str) -> tuple[float, float, float]:
+    """``h``, ``Delta_f`` and ``V_max`` of a stored scenario, checked as any scenario is."""
+    keys = ("altitude_m", "flight_time_s", "max_speed_mps")
+    if not isinstance(scenario, dict) or not all(k in scenario for k in keys):
+        raise InputError(f"{where} lacks the scenario's altitude_m, flight_time_s or max_speed_mps")
     try:
-        values = tuple(float(scenario[k]) for k in ("altitude_m", "flight_time_s", "max_speed_mps"))
-    except (KeyError, TypeError, ValueError):
-        raise InputError(f"{where} lacks the scenario's altitude_m, flight_time_s or max_speed_mps") from None
-    if not all(math.isfinite(v) and v > 0 for v in values):
-        raise InputError(f"{where}: altitude_m, flight_time_s and max_speed_mps must be positive numbers")
-    return values
+        sc = Scenario.from_dict(scenario)
+    except ScenarioError as exc:
+        raise InputError(f"{where}: {exc}") from None
+    return sc.altitude_m, sc.flight_time_s, sc.max_speed_mps
 
 
 def _from_directory(directory: Path, scheme: str | None) -> Track:

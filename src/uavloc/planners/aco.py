@@ -54,6 +54,7 @@ from uavloc.planners.stepset import project_to_step_set, toward
 from uavloc.region import ConfidenceRegion, relaxed_dual, relaxed_fast
 from uavloc.scenario import Scenario
 from uavloc.sensing import OUTER_MODELS, OuterModelName, OuterRadiusModel
+from uavloc.settings import MAX_ITERATIONS
 
 FloatArray = NDArray[np.float64]
 
@@ -95,8 +96,8 @@ class ACOSettings:
             raise ConfigError(f"outer_model = {self.outer_model!r} must be one of {', '.join(OUTER_MODELS)}")
         if not (self.c1 > 0 and self.c2 > 0):
             raise ConfigError(f"penalties c1 = {self.c1}, c2 = {self.c2} must be > 0")
-        if self.max_iter < 1 or self.rtol < 0 or self.tol_m <= 0:
-            raise ConfigError("max_iter must be >= 1, rtol >= 0 and tol_m > 0")
+        if not 1 <= self.max_iter <= MAX_ITERATIONS or self.rtol < 0 or self.tol_m <= 0:
+            raise ConfigError(f"max_iter must be in [1, {MAX_ITERATIONS:,}], rtol >= 0 and tol_m > 0")
 
 
 @dataclass(frozen=True)

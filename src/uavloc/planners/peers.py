@@ -26,6 +26,9 @@ from uavloc.planners.base import Observation, Plan, Planner
 from uavloc.planners.stepset import project_to_step_set, step_set_grid, toward
 from uavloc.scenario import Scenario
 
+#: The ML grid's finest spacing: a million points over the largest area (5 km a side).
+MIN_GRID_STEP_M = 5.0
+
 FloatArray = NDArray[np.float64]
 
 
@@ -49,8 +52,10 @@ class CRBSettings:
     grid_step_m: float = 25.0
 
     def __post_init__(self) -> None:
-        if self.rings < 1 or self.angles < 3 or self.refine < 0 or self.grid_step_m <= 0:
-            raise ConfigError("rings must be >= 1, angles >= 3, refine >= 0 and grid_step_m > 0")
+        if not (1 <= self.rings <= 100 and 3 <= self.angles <= 3_600 and 0 <= self.refine <= 20):
+            raise ConfigError("rings must be in [1, 100], angles in [3, 3600] and refine in [0, 20]")
+        if not self.grid_step_m >= MIN_GRID_STEP_M:
+            raise ConfigError(f"grid_step_m = {self.grid_step_m} must be >= {MIN_GRID_STEP_M:g} m")
 
 
 class CRBPlanner(Planner):
@@ -131,8 +136,8 @@ class LawnmowerSettings:
     lane_spacing_m: float = 200.0
 
     def __post_init__(self) -> None:
-        if not self.lane_spacing_m > 0:
-            raise ConfigError(f"lane_spacing_m = {self.lane_spacing_m} must be > 0")
+        if not self.lane_spacing_m >= 1.0:
+            raise ConfigError(f"lane_spacing_m = {self.lane_spacing_m} must be >= 1 m")
 
 
 class LawnmowerPlanner(Planner):

@@ -34,6 +34,7 @@ from uavloc.region import RegionSummary, extreme_point_by_sampling, farthest_poi
 from uavloc.region.relaxed import SOLVER_OPTIONS
 from uavloc.scenario import Scenario
 from uavloc.sensing import OUTER_MODELS, OuterModelName, OuterRadiusModel
+from uavloc.settings import MAX_DRAWS, MAX_ITERATIONS, short_repr
 
 FloatArray = NDArray[np.float64]
 
@@ -67,14 +68,14 @@ class SCASettings:
     outer_model: OuterModelName = "paper"
 
     def __post_init__(self) -> None:
-        if self.max_iter < 1:
-            raise ConfigError(f"max_iter = {self.max_iter} must be >= 1")
+        if not 1 <= self.max_iter <= MAX_ITERATIONS:
+            raise ConfigError(f"max_iter = {short_repr(self.max_iter)} must be in [1, {MAX_ITERATIONS:,}]")
         if self.tol_m <= 0 or self.rtol < 0:
             raise ConfigError("tol_m must be > 0 and rtol >= 0")
         if self.extreme not in ("sampling", "exact"):
             raise ConfigError(f"extreme = {self.extreme!r} must be 'sampling' or 'exact'")
-        if self.samples < 1:
-            raise ConfigError(f"samples = {self.samples} must be >= 1")
+        if not 1 <= self.samples <= MAX_DRAWS:
+            raise ConfigError(f"samples = {short_repr(self.samples)} must be in [1, {MAX_DRAWS:,}]")
         if self.outer_model not in OUTER_MODELS:
             raise ConfigError(f"outer_model = {self.outer_model!r} must be one of {', '.join(OUTER_MODELS)}")
 
