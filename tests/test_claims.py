@@ -104,11 +104,13 @@ def test_all_online_schemes_empty_at_the_end_is_counted_not_a_crash():
     for s in ("alg1", "alg2", "baseline2"):
         # seeds, empty at some waypoint, empty at the end, outside, empty waypoints
         assert empty[s] == ["3", "2", "2", "2", f"{7 + 18} of {3 * 18}"]
-    assert "in 100% of the 1 seeds where each has one (2 of 3 left out: an empty final region)" in md
+    # equal radii everywhere: a tie is no win
+    assert "in 0% of the 1 seeds where each has one (2 of 3 left out: an empty final region)" in md
     finals = _table(md, "## 2.")
     assert finals["alg1"][1].endswith("(1 of 3 seeds)") and finals["alg1"][3] == "0.33 (1 of 3)"
     share, ranked, total = best_share({s: [1.0, nan, nan] for s in ("a", "b")}, ("a", "b"), "a")
-    assert (share, ranked, total) == (1.0, 1, 3)
+    assert (share, ranked, total) == (0.0, 1, 3)  # a tie
+    assert best_share({"a": [1.0, 2.0, 3.0], "b": [1.5, 2.0, 2.5]}, ("a", "b"), "a") == (1 / 3, 3, 3)
     assert best_share({"a": [nan], "b": [nan]}, ("a", "b"), "a")[1] == 0
     # every seed empty at the end: no ranking, and the text says why
     md = claims_markdown(

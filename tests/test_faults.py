@@ -444,3 +444,16 @@ def test_an_atomic_write_goes_through_links_keeps_modes_and_replaces_only_files(
         "link.plan",
         "mission.plan",
     ]  # no temporary file left
+
+
+def test_answers_that_cannot_be_written_are_the_machines_failure(tmp_path):
+    with open("/dev/full", "w") as full:
+        run = subprocess.run(
+            [sys.executable, "-m", "uavloc", "chebyshev", "--batch", str(EXAMPLES / "regions.jsonl")],
+            stdout=full,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=120,
+        )
+    assert run.returncode == 1, run.stderr
+    assert run.stderr == "error: cannot write the answers to stdout: No space left on device\n"

@@ -372,6 +372,7 @@ def test_sweep_limits_are_refused_at_once(tmp_path, capsys, args, fragment):
     ("toml", "fragment"),
     [
         ("[sweep.grid]\nconfidence = [0.9, 0.9]\n", "confidence lists a value more than once"),
+        ("[sweep.grid]\nnum_waypoints = [5, 5.0]\n", "and {'num_waypoints': 5} are the same scenario"),
         (
             "[sweep.grid]\n"
             + "\n".join(

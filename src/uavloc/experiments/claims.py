@@ -179,17 +179,21 @@ def error_vs_radius(rows: Sequence[SeedRow], scheme: str, n_from: int) -> dict[s
 
 
 def best_share(finals: dict[str, list[float]], schemes: Sequence[str], scheme: str) -> tuple[float, int, int]:
-    """How often ``scheme`` has the smallest final value among ``schemes``.
+    """How often ``scheme`` has the strictly smallest final value among ``schemes``.
 
     Returns ``(share, ranked, seeds)``: the share of the ``ranked`` seeds where every scheme's
-    value is defined (seeds with an empty final region are left out), out of ``seeds``.
+    value is defined (seeds with an empty final region are left out), out of ``seeds``. A tie
+    for the smallest value is no win, as in the leaderboard's win rates.
     """
     mat = np.array([finals[s] for s in schemes], dtype=float)
     defined = np.isfinite(mat).all(axis=0)
     ranked = int(defined.sum())
     if ranked == 0:
         return math.nan, 0, mat.shape[1]
-    best = np.argmin(mat[:, defined], axis=0) == list(schemes).index(scheme)
+    values = mat[:, defined]
+    mine = values[list(schemes).index(scheme)]
+    others = np.delete(values, list(schemes).index(scheme), axis=0)
+    best = np.all(mine < others, axis=0)
     return float(best.mean()), ranked, mat.shape[1]
 
 

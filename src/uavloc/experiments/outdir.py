@@ -95,12 +95,12 @@ def output_dir(path: Path, managed: Iterable[str]) -> Iterator[Outputs]:
         moved: list[str] = []
         try:
             path.mkdir(exist_ok=True)
-            for name in managed:
-                if name not in written and (path / name).is_file():
-                    (path / name).unlink()
             for name in written:
                 os.replace(scratch / name, path / name)
                 moved.append(name)
+            for name in managed:  # only once every new file is in: a failure above loses no old one
+                if name not in written and (path / name).is_file():
+                    (path / name).unlink()
         except OSError as exc:
             kept = (
                 f"{len(moved)} of the {len(written)} new file(s) were moved in"

@@ -349,7 +349,7 @@ def typical_tracks_figure(
         _, color, marker = style(planner)
         top, bottom = axes[0, col], axes[1, col]
         top.plot(waypoints[:, 0], waypoints[:, 1], color=color, marker=marker, ms=5, lw=1.3)
-        top.plot(*waypoints[0], marker="o", ms=8, color="k", ls="none", label="take-off")
+        top.plot(*waypoints[0], marker="o", ms=8, color="k", ls="none", label="first waypoint")
         top.plot(*target, marker="*", ms=15, color="gold", mec="k", ls="none", label="target")
         top.set_xlim(-20, area_m[0] + 20)
         top.set_ylim(-20, area_m[1] + 20)

@@ -424,7 +424,9 @@ class Store:
                     " AND seed = ?",
                     result.key,
                 )
-        except sqlite3.IntegrityError:
+        except sqlite3.IntegrityError as exc:
+            if "UNIQUE" not in str(exc):  # a NOT NULL or CHECK failure is a bug, never a duplicate
+                raise
             return False  # the same episode finished twice (e.g. a resubmitted task): keep the first
         return True
 

@@ -254,9 +254,13 @@ def load_sweep(data: dict[str, Any], source: str, overrides: dict[str, Any]) -> 
     config = parse_config(data, source)
     try:
         spec = parse_spec(data.get("sweep", {}))
-        return config, dataclasses.replace(spec, **{k: v for k, v in overrides.items() if v is not None})
     except ConfigError as exc:
         raise ConfigError(f"{source}: {exc}") from None
+    given = {k: v for k, v in overrides.items() if v is not None}
+    try:
+        return config, dataclasses.replace(spec, **given)
+    except ConfigError as exc:  # a flag's value, not the file's
+        raise ConfigError(f"{', '.join(f'--{k}' for k in given)}: {exc}") from None
 
 
 def grid_scenarios(config: RunConfig, spec: SweepSpec) -> list[Scenario]:
@@ -270,12 +274,18 @@ def grid_scenarios(config: RunConfig, spec: SweepSpec) -> list[Scenario]:
     base = config.scenario
     axes = list(spec.grid.items())
     out = []
+    seen: dict[str, dict[str, Any]] = {}
     for combo in itertools.product(*(values for _, values in axes)):
         changes = {name: value for (name, _), value in zip(axes, combo, strict=True)}
         try:
-            out.append(base.replace(**changes))
+            scenario = base.replace(**changes)
         except (ScenarioError, TypeError) as exc:
             raise ConfigError(f"[sweep.grid] {exc}") from None
+        digest = scenario.digest()
+        if digest in seen:  # e.g. 5 and 5.0: different values, one scenario
+            raise ConfigError(f"[sweep.grid] {changes} and {seen[digest]} are the same scenario")
+        seen[digest] = changes
+        out.append(scenario)
     if not isinstance(spec.targets, int):
         points = np.asarray(spec.targets, dtype=float)
         for scenario in out:

@@ -79,9 +79,21 @@ class _Exit(BaseException):
 
 
 def _emit(text: str) -> None:
-    """Write one line of results to stdout now (a pipe reader sees each answer as it is computed)."""
-    sys.stdout.write(text + "\n")
-    sys.stdout.flush()
+    """Write one line of results to stdout now (a pipe reader sees each answer as it is computed).
+
+    A closed pipe ends the command quietly (``main``); any other failure to write (a full disk) is
+    the machine's, exit status 1, not a problem of the input being read.
+    """
+    try:
+        sys.stdout.write(text + "\n")
+        sys.stdout.flush()
+    except BrokenPipeError:
+        raise
+    except OSError as exc:
+        from uavloc.errors import StorageError
+        from uavloc.settings import os_reason
+
+        raise StorageError(f"cannot write the answers to stdout: {os_reason(exc)}") from None
 
 
 # --------------------------------------------------------------------------- chebyshev
