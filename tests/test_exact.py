@@ -319,3 +319,15 @@ def test_adding_an_annulus_to_the_arcs_equals_the_sweep(seed):
         )
         assert np.all(region.contains(on))
     assert checked >= 25
+
+
+def test_a_circle_shared_by_two_annuli_or_measured_twice_bounds_the_region_once():
+    from uavloc.region.exact import add_annulus, area_m2
+
+    shared = ConfidenceRegion.from_annuli([[0, 0], [0, 0]], [10, 20], [25, 25])
+    assert area_m2(shared) == pytest.approx(math.pi * (25**2 - 20**2), rel=1e-12)
+    region = ConfidenceRegion.from_annuli([[0, 0], [30, 0], [15, 20]], [10, 12, 9], [22, 24, 21])
+    arcs = boundary_arcs(region)
+    again = add_annulus(arcs, [30, 0], 12, 24)  # the same measurement re-sent
+    assert again.count == arcs.count and area_m2(again) == pytest.approx(area_m2(arcs), rel=1e-12)
+    assert area_m2(boundary_arcs(again.region)) == pytest.approx(area_m2(arcs), rel=1e-12)

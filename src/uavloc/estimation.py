@@ -9,8 +9,9 @@ and variance ``sigma_k^2 = (eta d_k^2)^2``. Through the sample mean ``d_bar_k`` 
 a weighted nonlinear least squares with the distance-dependent variance, plus the variance's own
 normalization term (without it the weights would pull the estimate away from the waypoints).
 :func:`ml_estimate` minimizes it with a global grid over the area followed by local refinement
-(L-BFGS-B with the analytic gradient) from the best grid points, so mirror-image minima of a
-nearly collinear flight are both tried.
+from the best grid points (a few batched Newton steps on the 2-D problem; L-BFGS-B with the
+analytic gradient on the reference path), so mirror-image minima of a nearly collinear flight are
+both tried.
 
 The Fisher information of one waypoint's ``M`` samples about ``p`` is
 ``M (1 / sigma^2 + 8 / d^2) g g^T`` with ``g = grad d = (p - u) / d``; the second term is the
@@ -22,7 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cache
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -114,7 +115,7 @@ def ml_estimate(
     grid_step_m : float
         Spacing of the global grid, metres.
     starts : int
-        Number of the best grid points (at least one grid step apart) refined locally.
+        Number of the best grid points (at least 1.5 grid steps apart) refined locally.
     solver_path : {"fast", "reference"}
         The local refinement (see above).
     """
@@ -150,7 +151,7 @@ def ml_estimate(
     return refined[int(np.argmin(refined_val))].copy()
 
 
-@cache
+@lru_cache(maxsize=8)  # one grid per area and step: a sweep over many areas keeps a few
 def _area_grid(lx: float, ly: float, step_m: float) -> FloatArray:
     """The grid of the global search over the area ``[0, lx] x [0, ly]`` (read-only, shared)."""
     xs = np.linspace(0.0, lx, max(round(lx / step_m) + 1, 2))

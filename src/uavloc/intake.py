@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 from uavloc.errors import InputError
 from uavloc.scenario import MAX_SAMPLES, Scenario
 from uavloc.sensing import noise_std_m
+from uavloc.settings import short_repr
 
 FloatArray = NDArray[np.float64]
 
@@ -94,9 +95,9 @@ def as_point(value: ArrayLike, what: str) -> FloatArray:
     try:
         u = np.asarray(value, dtype=float)
     except (TypeError, ValueError, OverflowError):
-        raise InputError(f"{what} must be a pair of numbers [x, y] in metres, got {value!r}") from None
-    if u.shape != (2,) or not np.all(np.isfinite(u)):
-        raise InputError(f"{what} must be a pair of finite numbers [x, y] in metres, got {value!r}")
+        u = None
+    if u is None or u.shape != (2,) or not np.all(np.isfinite(u)):
+        raise InputError(f"{what} must be a pair of finite numbers [x, y] in metres, got {short_repr(value)}")
     return u.copy()
 
 

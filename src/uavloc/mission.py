@@ -206,7 +206,9 @@ def fly(
 
     def visit(u: FloatArray, n: int, plan: tuple[str, int, float, tuple[float, ...]]) -> None:
         result = session.add_measurement(u, sensor.samples(u))
-        if not result.accepted:  # the model's samples always pass the screening (docs/field.md)
+        # The model's samples pass the screening but for one in about 1e9 beyond 6 sigma, which is
+        # dropped (docs/field.md); a rejected measurement would be a bug.
+        if not result.accepted:
             raise RuntimeError(f"waypoint {n}: simulated measurement rejected: {'; '.join(result.warnings)}")
         assert result.interval is not None and result.summary is not None
         ml = session.ml_estimate() if settings.score_ml else None

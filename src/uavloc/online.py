@@ -138,7 +138,7 @@ class GeoOrigin:
             if number_problem(value):
                 raise InputError(f"origin {name} must be a finite number of degrees, got {short_repr(value)}")
             if abs(value) > bound:
-                raise InputError(f"origin {name} = {value!r} is outside [-{bound:g}, {bound:g}] degrees")
+                raise InputError(f"origin {name} = {float(value):g} is outside +-{bound:g} degrees")
         why = number_problem(self.alt_m)
         if why:
             raise InputError(f"origin alt (metres) {why}, got {short_repr(self.alt_m)}")
@@ -413,7 +413,7 @@ class OnlinePlanner:
         """
         u = as_point(waypoint, "waypoint")
         if seq is not None and (isinstance(seq, bool) or not isinstance(seq, (int, np.integer)) or seq < 0):
-            raise InputError(f"seq must be an integer >= 0, got {seq!r}")
+            raise InputError(f"seq must be an integer >= 0, got {short_repr(seq)}")
         seq = None if seq is None else int(seq)
         samples = as_samples(ranges)
         if seq is not None and any(m.seq == seq for m in self._measurements):
@@ -521,7 +521,12 @@ class OnlinePlanner:
         except Exception as exc:  # a planner must never end a session: hover and say why
             plan = Plan(here, f"fallback: {type(exc).__name__}: {exc}".splitlines()[0][:200])
         if plan.status.startswith("fallback"):
-            warnings.append(f"the planner failed ({plan.status}); hovering at the current position")
+            what = (
+                "hovering at the current position"
+                if np.array_equal(plan.waypoint_m, here)
+                else ("flying the planner's fallback waypoint")
+            )
+            warnings.append(f"the planner failed ({plan.status}); {what}")
         waypoint = np.asarray(plan.waypoint_m, dtype=float).reshape(2).copy()
         proposal = Proposal(
             waypoint,

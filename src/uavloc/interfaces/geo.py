@@ -48,7 +48,7 @@ def parse_origin(text: str) -> GeoOrigin:
 def origin_from_json(value: Any) -> GeoOrigin:
     """An origin from ``{"lat": .., "lon": .., "alt": ..}``."""
     if not isinstance(value, dict):
-        raise InputError(f"origin must be an object {{'lat', 'lon', 'alt'}}, got {value!r}")
+        raise InputError(f"origin must be an object {{'lat', 'lon', 'alt'}}, got {short_repr(value)}")
     unknown = sorted(set(value) - {"lat", "lon", "alt"})
     missing = [k for k in ("lat", "lon", "alt") if k not in value]
     if unknown or missing:
@@ -106,7 +106,7 @@ def position_to_local(value: Any, altitude_m: float, origin: GeoOrigin | None) -
     if origin is None:
         raise InputError("a 'position' needs an origin, given in start; send a 'waypoint' [x, y] instead")
     if not isinstance(value, dict):
-        raise InputError(f"position must be an object {{'lat', 'lon'[, 'alt']}}, got {value!r}")
+        raise InputError(f"position must be an object {{'lat', 'lon'[, 'alt']}}, got {short_repr(value)}")
     unknown = sorted(set(value) - {"lat", "lon", "alt"})
     if unknown or "lat" not in value or "lon" not in value:
         raise InputError("position needs 'lat' and 'lon' (degrees) and may give 'alt' (metres)")

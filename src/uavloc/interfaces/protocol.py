@@ -118,7 +118,7 @@ def measure_args(fields: dict[str, Any], where: str = "measure") -> MeasureArgs:
     """Check the fields of a measurement (a ``measure`` request or an entry of ``initial``)."""
     seq = fields.get("seq")
     if seq is not None and (isinstance(seq, bool) or not isinstance(seq, int) or seq < 0 or seq >= 2**63):
-        raise ProtocolError(f"{where}: 'seq' must be an integer >= 0, got {seq!r}")
+        raise ProtocolError(f"{where}: 'seq' must be an integer >= 0, got {short_repr(seq)}")
     has_wp, has_pos = "waypoint" in fields, "position" in fields
     if has_wp == has_pos:
         raise ProtocolError(f"{where}: give one of 'waypoint' [x, y] (metres) or 'position' {{lat, lon}}")
@@ -171,7 +171,7 @@ def object_field(fields: dict[str, Any], key: str, where: str) -> dict[str, Any]
     """A field that must be a JSON object (empty if absent)."""
     value = fields.get(key, {})
     if not isinstance(value, dict):
-        raise ProtocolError(f"{where}: '{key}' must be an object, got {value!r}")
+        raise ProtocolError(f"{where}: '{key}' must be an object, got {short_repr(value)}")
     return value
 
 
@@ -183,7 +183,7 @@ def string_field(fields: dict[str, Any], key: str, where: str, required: bool = 
         return None
     value = fields[key]
     if not isinstance(value, str) or not value.strip():
-        raise ProtocolError(f"{where}: '{key}' must be a non-empty string, got {value!r}")
+        raise ProtocolError(f"{where}: '{key}' must be a non-empty string, got {short_repr(value)}")
     return value
 
 
@@ -191,7 +191,9 @@ def number_field(fields: dict[str, Any], key: str, where: str, default: float, m
     """A finite number of at least ``minimum`` (``default`` if absent)."""
     value = fields.get(key, default)
     if number_problem(value) or value < minimum:
-        raise ProtocolError(f"{where}: '{key}' must be a finite number >= {minimum:g}, got {value!r}")
+        raise ProtocolError(
+            f"{where}: '{key}' must be a finite number >= {minimum:g}, got {short_repr(value)}"
+        )
     return float(value)
 
 

@@ -259,6 +259,8 @@ class Algorithm1(Planner):
         sc = obs.scenario
         estimate = obs.summary.estimate_m
         init = toward(estimate, obs.previous_m, sc)[None, :]
+        if obs.summary.region.max_misses > 0:  # (16) of a repaired region is infeasible: no solve
+            return Plan(init[0], "fallback: the region was repaired; one step toward the estimate")
         try:
             u, status, iterations, objective = _aco(
                 obs.summary.region,
@@ -292,7 +294,7 @@ class Baseline1(Planner):
     _path: FloatArray | None = None  # the offline plan of the current mission
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
-        """Start a mission: forget any previous plan or compiled subproblem."""
+        """Start a mission: forget any previous plan."""
         super().reset(scenario, rng)
         self._path = None
 

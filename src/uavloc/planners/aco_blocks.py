@@ -52,7 +52,8 @@ class DirectWaypointStep:
     """Block 2 of the direct formulation for ``m`` waypoints chained from ``u_{n-1}``, in cvxpy.
 
     ``min |v + sum_n phi_n u_n|^2 + sum_n phi_n (a D_n^3 + b D_n^4) + eps |u - u_cur|^2`` over the
-    chained step disks and the area. ``v`` collects the known annuli; compiled once per shape.
+    chained step disks and the area. ``v`` collects the known annuli; built per call, its
+    values are cvxpy Parameters so the block's iterations reuse one compilation.
     """
 
     def __init__(self, m: int, pred: OuterRadiusModel) -> None:

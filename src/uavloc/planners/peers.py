@@ -91,8 +91,9 @@ class OrbitSettings:
     Attributes
     ----------
     radius_m : float
-        Orbit radius around the estimate, metres. The default equals the paper's altitude: at a
-        ground distance of about ``h`` the annulus of Table I is thinnest (~0.5 m).
+        Orbit radius around the estimate, metres. The default equals the paper's altitude, near
+        the thinnest annulus (at ``h / sqrt(2)``, 70.7 m for Table I, it is 0.98 m wide; at 100 m,
+        1.07 m: :func:`uavloc.sensing.best_ground_distance_m`).
     """
 
     radius_m: float = 100.0

@@ -231,6 +231,11 @@ def boundary_arcs(region: ConfidenceRegion) -> Arcs:
     circ_outer = np.zeros(len(circ_ann), dtype=bool)
     circ_outer[: int(has_outer.sum())] = True
     circ_c = centers[circ_ann]
+    # Two annuli of one centre may share a circle ([10, 25] and [20, 25]): one copy bounds the region.
+    _, first_copy = np.unique(np.column_stack([circ_c, circ_r, circ_outer]), axis=0, return_index=True)
+    if len(first_copy) < len(circ_r):
+        keep = np.sort(first_copy)
+        circ_ann, circ_r, circ_outer, circ_c = circ_ann[keep], circ_r[keep], circ_outer[keep], circ_c[keep]
     n_circ = len(circ_r)
     if n_circ == 0:  # no finite outer radius and no inner circle: the whole plane, unbounded
         return _empty_arcs(region)
@@ -431,8 +436,12 @@ def add_annulus(arcs: Arcs, center_m: ArrayLike, inner_m: float, outer_m: float)
         )
     ]
 
-    # 2. A's circles, cut where they cross the old arcs, kept where they lie in S.
+    # 2. A's circles, cut where they cross the old arcs, kept where they lie in S. A circle that an
+    # old arc already lies on (the same measurement twice) adds nothing: all of S is on one side.
+    same_centre = np.hypot(*(arcs.centers_m - u).T) <= tol
     for r, is_outer in radii:
+        if np.any(same_centre & (np.abs(arcs.radii_m - r) <= tol)):
+            continue
         ang = _crossings(u[None, :], np.array([r]), arcs.centers_m, arcs.radii_m, tol, other=True)
         # A crossing counts where it lies on the arc: its angle about the arc's own centre.
         seen = np.arctan2(

@@ -64,8 +64,8 @@ class RelaxedCircle:
         The dual's auxiliary variable (1 at any optimum with ``R > 0``).
     cov_m2 : numpy.ndarray or None
         ``W - s s^T`` (2x2, m^2) as returned by the SDP solver; the fast path returns the isotropic
-        choice ``(R^2 / 2) I``. Only its trace is determined by (16): it is what Gaussian
-        sampling draws from.
+        choice ``(R^2 / 2) I``. Only its trace is determined by (16); Gaussian sampling draws
+        from the rotation-invariant ``(Tr / 2) I`` (:mod:`uavloc.region.sampling`).
     method : str
         ``"fast"``, ``"sdp"`` or ``"dual"``.
     solve_s : float
