@@ -82,7 +82,7 @@ def probe_scheduler(address: str, timeout_s: float | None = None) -> None:
     if thread.is_alive() or isinstance(error, TimeoutError):
         raise ConfigError(
             f"no dask scheduler answered at {address} within {timeout_s:g} s "
-            "(something listens there, but it does not speak dask's protocol)"
+            "(whatever listens there does not speak dask's protocol)"
         )
     if isinstance(error, ValueError):
         raise ConfigError(f"--scheduler {address!r}: {str(error).splitlines()[0]}") from None

@@ -529,8 +529,8 @@ def _markdown(
         "",
         f"## Waypoints needed to reach {accuracy_m:g} m",
         "",
-        "Median first waypoint n >= 1 at which the quantity is at most the accuracy ('never' if fewer than "
-        "half the episodes reach it), and the fraction of episodes that reach it. An empty region never "
+        "Median first waypoint n >= 1 at which the quantity is at most the accuracy ('never' unless more "
+        "than half the episodes reach it), and the fraction of episodes that reach it. An empty region never "
         "reaches it.",
         "",
         "| planner | error of p_proj | exact R | relaxed R |",
