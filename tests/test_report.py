@@ -209,3 +209,18 @@ def test_leaderboard_pairs_episodes_and_flies_the_teleport_bound_on_their_noise(
     text = (out / "report.md").read_text()
     assert "## Leaderboard" in text and "teleport bound's median" in text
     assert (out / "fig_trajectories.png").stat().st_size > 5000
+
+
+def test_a_planners_intervals_do_not_change_when_others_join_the_study(tmp_path, capsys):
+    cfg = tmp_path / "study.toml"
+    cfg.write_text(STUDY)
+    stats = {}
+    for name, planners in (("alone", "orbit"), ("together", "exact,orbit,oracle-ring")):
+        db, out = tmp_path / f"{name}.db", tmp_path / name
+        args = ["--planners", planners, "--seeds", "4", "--workers", "1"]
+        assert main(["sweep", str(cfg), "--db", str(db), *args]) == 0
+        assert main(["report", str(db), "--out", str(out), "--no-teleport"]) == 0
+        rows = csv.DictReader((out / "waypoint_stats.csv").open())
+        stats[name] = [r for r in rows if r["planner"] == "orbit"]
+    capsys.readouterr()
+    assert stats["alone"] and stats["alone"] == stats["together"]

@@ -31,6 +31,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import zlib
 from collections import defaultdict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -213,7 +214,6 @@ def _write_report(
 ) -> dict[str, Any]:
     from uavloc.experiments.plots import report_figures, typical_tracks_figure
 
-    rng = np.random.default_rng(seed)
     fam_of = {e["id"]: _family(e) for e in eps}
     groups_all = sorted({(e["planner"], fam_of[e["id"]]) for e in eps})
     labels = _family_labels(groups_all)
@@ -256,6 +256,8 @@ def _write_report(
     coverage_rows = []
     coverage_of: dict[tuple[str, str], list[list[Any]]] = defaultdict(list)
     for planner, fam in groups:
+        # A stream per group: its intervals do not change when other planners join the study.
+        rng = np.random.default_rng([seed, zlib.crc32(f"{planner}\n{fam}".encode())])
         ns = sorted(n for p, f, n in values if (p, f) == (planner, fam))
         sc = Scenario.from_dict(params_of_family[fam])
         label = labels[(planner, fam)]
