@@ -317,11 +317,23 @@ def test_scheduler_that_is_not_a_dask_scheduler_fails_in_bounded_time(tmp_path, 
 
 
 # --------------------------------------------------------------------------- Ctrl-C, pipes, bugs
+def _wait_until_mapped(pid, library, timeout_s):
+    """Wait until process ``pid`` has loaded a shared library whose path contains ``library``."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        with contextlib.suppress(OSError), open(f"/proc/{pid}/maps") as maps:
+            if library in maps.read():
+                return
+        time.sleep(0.01)
+    raise AssertionError(f"process {pid} did not load {library} within {timeout_s} s")
+
+
 @pytest.mark.slow
 def test_ctrl_c_in_the_first_seconds_of_a_sweep(tmp_path):
-    # From 0.5 s on: before that the interpreter itself may still be starting (about 0.2 s on an
-    # idle machine, longer when the suite loads both cores), where no program can catch it.
-    for i, delay in enumerate((0.5, 1.0, 2.0, 3.5)):
+    # Counted from when the command line runs (it has loaded numpy, after installing its Ctrl-C
+    # handler): before that the interpreter itself is starting (tens of milliseconds on an idle
+    # machine, far longer when the suite loads both cores), where no program can catch it.
+    for i, delay in enumerate((0.0, 0.5, 1.5, 3.0)):
         db = tmp_path / f"c{i}.db"
         proc = subprocess.Popen(
             [
@@ -344,6 +356,7 @@ def test_ctrl_c_in_the_first_seconds_of_a_sweep(tmp_path):
             stderr=subprocess.PIPE,
             start_new_session=True,
         )
+        _wait_until_mapped(proc.pid, "_multiarray_umath", timeout_s=60)
         time.sleep(delay)
         os.killpg(proc.pid, signal.SIGINT)  # as a terminal does: the whole process group
         _, err = proc.communicate(timeout=120)

@@ -57,7 +57,8 @@ class Observation:
     summary : RegionSummary
         The region ``S_{n-1}`` and its circles and estimate.
     history : tuple of RegionSummary
-        Summaries of every earlier region ``S_k`` in flight order (``history[-1] is summary``).
+        Summaries of every earlier region, one after each accepted measurement in the order the
+        measurements arrived (flight order, unless one arrived late); ``history[-1] is summary``.
     scenario : Scenario
         The mission's parameters. ``target_m`` is for planners that know the target only.
     ranges : RangeStats
@@ -160,8 +161,11 @@ class Planner(ABC):
         """Plan, time it, and fall back to a feasible waypoint if the plan fails or is infeasible.
 
         A solver failure never ends a mission: an exception or an infeasible waypoint becomes a
-        hover at ``u_{n-1}`` with ``status = "fallback: <why>"``.
+        hover at ``u_{n-1}`` with ``status = "fallback: <why>"``. Choosing before :meth:`reset`
+        is a mistake of the caller, not a failure of the plan: it raises ``RuntimeError``.
         """
+        if self._rng is None:
+            raise RuntimeError(f"planner {self.name!r}: reset() was not called before choose()")
         t0 = time.perf_counter()
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
