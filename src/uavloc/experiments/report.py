@@ -141,10 +141,16 @@ def _family_labels(groups: Sequence[tuple[str, str]]) -> dict[tuple[str, str], s
         return [k for k in keys if len({json.dumps(flat[g].get(k), sort_keys=True) for g in keys_of}) > 1]
 
     shared = differing(groups, lambda k: not k.startswith(("mission.", "planner.")))
+    by_planner: dict[str, list[tuple[str, str]]] = defaultdict(list)
+    for g in groups:
+        by_planner[g[0]].append(g)
+    own_of = {
+        planner: differing(mine, lambda k: k.startswith(("mission.", "planner.")))
+        for planner, mine in by_planner.items()
+    }
     labels = {}
     for g in groups:
-        mine = [h for h in groups if h[0] == g[0]]
-        own = differing(mine, lambda k: k.startswith(("mission.", "planner.")))
+        own = own_of[g[0]]
         # A setting missing from a group's settings is the planner's or the mission's default.
         labels[g] = ", ".join(
             f"{k.removeprefix('planner.')}={flat[g].get(k, 'default')}" for k in (*shared, *own)
@@ -250,6 +256,9 @@ def _write_report(
         g.empty_waypoints += empties
         g.waypoints += len(rows)
     groups = sorted({(p, f) for p, f, _ in values})
+    ns_of: dict[tuple[str, str], list[int]] = defaultdict(list)  # each group's waypoints, once
+    for p, f, n in sorted(values):
+        ns_of[(p, f)].append(n)
 
     stat_rows = []
     stat_table: dict[tuple[str, str, str], dict[int, Summary]] = defaultdict(dict)
@@ -258,7 +267,7 @@ def _write_report(
     for planner, fam in groups:
         # A stream per group: its intervals do not change when other planners join the study.
         rng = np.random.default_rng([seed, zlib.crc32(f"{planner}\n{fam}".encode())])
-        ns = sorted(n for p, f, n in values if (p, f) == (planner, fam))
+        ns = ns_of[(planner, fam)]
         sc = Scenario.from_dict(params_of_family[fam])
         label = labels[(planner, fam)]
         for n in ns:
@@ -337,16 +346,14 @@ def _write_report(
     # Planning time per waypoint (n >= 1)
     timing = {}
     for planner, fam in groups:
-        ms = [
-            t for (p, f, n), b in values.items() if (p, f) == (planner, fam) and n >= 1 for t in b["solve_ms"]
-        ]
+        ms = [t for n in ns_of[(planner, fam)] if n >= 1 for t in values[(planner, fam, n)]["solve_ms"]]
         timing[(planner, fam)] = (
             (float(np.median(ms)), float(np.percentile(ms, 95))) if ms else (math.nan, math.nan)
         )
 
     finals = {}
     for planner, fam in groups:
-        last = max(n for p, f, n in values if (p, f) == (planner, fam))
+        last = ns_of[(planner, fam)][-1]
         finals[(planner, fam)] = values[(planner, fam, last)]
     figures = outputs.make(
         ["fig_errors.png", "fig_final_boxplots.png", "fig_coverage.png"],
