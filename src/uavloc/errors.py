@@ -54,3 +54,20 @@ class IncompleteOutputError(UavlocError):
         super().__init__(
             f"could not produce {missing}; the {len(written)} other file(s) are in {str(directory)!r}"
         )
+
+
+def exception_line(exc: BaseException, limit: int = 200) -> str:
+    """``"Type: message"`` of ``exc`` on one line (its first line), at most ``limit`` characters."""
+    lines = str(exc).splitlines()
+    text = f"{type(exc).__name__}: {lines[0]}" if lines and lines[0] else type(exc).__name__
+    return text[:limit]
+
+
+def os_reason(exc: BaseException) -> str:
+    """Why a file could not be used, in the system's words ("No space left on device").
+
+    The OS's message of an OS error (without its path), the message of another error (SQLite's
+    "database or disk is full"), whitespace collapsed to one line.
+    """
+    text = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
+    return " ".join(str(text).split())

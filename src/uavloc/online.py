@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from uavloc.errors import ConfigError, InputError, UavlocError
+from uavloc.errors import ConfigError, InputError, UavlocError, exception_line
 from uavloc.estimation import RangeStats, ml_estimate
 from uavloc.intake import MIN_SAMPLES, as_point, as_samples, order_key, screen_samples
 from uavloc.planners.base import Observation, Plan, Planner
@@ -519,7 +519,7 @@ class OnlinePlanner:
             if why:
                 plan = Plan(here, f"fallback: planned waypoint {why}", plan.iterations)
         except Exception as exc:  # a planner must never end a session: hover and say why
-            plan = Plan(here, f"fallback: {type(exc).__name__}: {exc}".splitlines()[0][:200])
+            plan = Plan(here, f"fallback: {exception_line(exc)}")
         if plan.status.startswith("fallback"):
             what = (
                 "hovering at the current position"

@@ -19,7 +19,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, BinaryIO, Literal
 
-from uavloc.errors import ConfigError, InputError, StorageError, UavlocError
+from uavloc.errors import ConfigError, InputError, StorageError, UavlocError, os_reason
 
 #: How every per-waypoint computation is solved: ``"fast"`` (dedicated exact solvers, the default)
 #: or ``"reference"`` (the straightforward cvxpy formulation of each step, as the paper states it).
@@ -113,11 +113,6 @@ _FILE_KINDS = (
 )
 
 
-def os_reason(exc: OSError) -> str:
-    """The one-line reason of an OS error ("No space left on device"), without the path."""
-    return exc.strerror or str(exc).splitlines()[0] or type(exc).__name__
-
-
 def open_regular(path: str | Path, what: str = "file", error: type[UavlocError] = ConfigError) -> BinaryIO:
     """Open a regular file for binary reading, or raise ``error`` with one line.
 
@@ -137,7 +132,7 @@ def open_regular(path: str | Path, what: str = "file", error: type[UavlocError] 
     except IsADirectoryError:
         raise error(f"{what} {text!r} is a directory") from None
     except (OSError, ValueError) as exc:
-        reason = os_reason(exc) if isinstance(exc, OSError) else str(exc)
+        reason = os_reason(exc)
         raise error(f"cannot read {what} {text!r}: {reason}") from None
     try:
         st = os.fstat(fd)

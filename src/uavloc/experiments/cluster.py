@@ -15,7 +15,7 @@ import threading
 from collections.abc import Callable, Iterator
 from typing import Any
 
-from uavloc.errors import ConfigError
+from uavloc.errors import ConfigError, exception_line
 
 #: Seconds within which the scheduler must accept the connection and say it is a scheduler.
 CONNECT_TIMEOUT_S = 10.0
@@ -155,7 +155,7 @@ def map_on_cluster(
             try:
                 result = future.result()
             except Exception as exc:
-                result = failure(key, f"{type(exc).__name__}: {exc}".splitlines()[0])
+                result = failure(key, exception_line(exc, limit=1000))
             future.release()
             yield result
             submit()

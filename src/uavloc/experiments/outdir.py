@@ -19,17 +19,14 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TypeVar
 
-from uavloc.errors import IncompleteOutputError, InputError, StorageError
+from uavloc.errors import IncompleteOutputError, InputError, StorageError, exception_line, os_reason
 
 T = TypeVar("T")
 
 
 def reason(exc: BaseException) -> str:
     """One line saying why ``exc`` happened: the OS's words for OS errors, else type and message."""
-    if isinstance(exc, OSError) and exc.strerror:
-        return exc.strerror
-    text = " ".join(str(exc).split())
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+    return os_reason(exc) if isinstance(exc, OSError) and exc.strerror else exception_line(exc)
 
 
 class Outputs:

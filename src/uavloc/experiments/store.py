@@ -37,7 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from uavloc.errors import ConfigError, StorageError
+from uavloc.errors import ConfigError, StorageError, os_reason
 from uavloc.experiments.columns import EPISODE_COLUMNS, STORE, WAYPOINT_COLUMNS, names, sql_columns
 
 WAYPOINT_FIELDS: tuple[str, ...] = names(WAYPOINT_COLUMNS, STORE)
@@ -127,18 +127,13 @@ def _check_application_id(path: Path) -> None:
         with path.open("rb") as fh:
             header = fh.read(100)
     except OSError as exc:
-        raise StorageError(f"cannot read the study database {str(path)!r}: {_reason(exc)}") from None
+        raise StorageError(f"cannot read the study database {str(path)!r}: {os_reason(exc)}") from None
     if len(header) < 100 or not header.startswith(b"SQLite format 3\x00"):
         raise ConfigError(
             f"{str(path)!r} is not a uavloc study database (not an SQLite file); it was left unchanged"
         )
     if int.from_bytes(header[68:72], "big") != APPLICATION_ID:
         raise ConfigError(f"{str(path)!r} is an SQLite database of another program; it was left unchanged")
-
-
-def _reason(exc: BaseException) -> str:
-    text = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
-    return " ".join(text.split())
 
 
 def _null(x: Any) -> Any:
@@ -182,7 +177,7 @@ class Store:
             try:  # a new study in a new directory, as `--out` directories are made
                 self.path.parent.mkdir(parents=True, exist_ok=True)
             except OSError as exc:
-                raise StorageError(f"cannot create the directory of {name!r}: {_reason(exc)}") from None
+                raise StorageError(f"cannot create the directory of {name!r}: {os_reason(exc)}") from None
         fresh = not self.path.exists() or self.path.stat().st_size == 0
         if fresh and readonly:
             raise ConfigError(f"{name!r} is empty, not a study database")
@@ -212,7 +207,7 @@ class Store:
             wal = Path(f"{self.path}-wal")
             if wal.exists() and wal.stat().st_size > 0:
                 raise StorageError(
-                    f"cannot read the study database {str(self.path)!r}: {_reason(first)}; its -wal file "
+                    f"cannot read the study database {str(self.path)!r}: {os_reason(first)}; its -wal file "
                     "holds changes that cannot be merged here (copy the database and its -wal file to "
                     "a writable directory)"
                 ) from None
@@ -264,7 +259,7 @@ class Store:
 
     def _error(self, doing: str, exc: sqlite3.Error, kept: str = "it was left unchanged") -> Exception:
         """The one-line error of a failed SQLite call on this database (``doing``: open, read, write)."""
-        name, reason = str(self.path), _reason(exc)
+        name, reason = str(self.path), os_reason(exc)
         if "malformed" in reason:
             return StorageError(f"the study database {name!r} is damaged ({reason}); {kept}")
         if isinstance(exc, sqlite3.OperationalError):

@@ -43,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from uavloc.errors import ConfigError, ScenarioError, StorageError
+from uavloc.errors import ConfigError, ScenarioError, StorageError, exception_line
 from uavloc.experiments.config import RunConfig, parse_config
 from uavloc.experiments.parallel import imap_unordered, worker_count
 from uavloc.experiments.store import WAYPOINT_FIELDS, EpisodeKey, EpisodeResult, Owner, Store
@@ -405,7 +405,7 @@ def run_episode_safely(episode: Episode) -> EpisodeResult | EpisodeFailure:
     try:
         return run_episode(episode)
     except Exception as exc:  # reported per episode; the sweep goes on
-        return EpisodeFailure(episode.key, f"{type(exc).__name__}: {exc}".splitlines()[0])
+        return EpisodeFailure(episode.key, exception_line(exc, limit=1000))
 
 
 def run_episode(episode: Episode) -> EpisodeResult:

@@ -37,7 +37,7 @@ from typing import IO, Annotated, Any  # noqa: E402
 
 import typer  # noqa: E402
 
-from uavloc.errors import ConfigError, InputError, UavlocError  # noqa: E402
+from uavloc.errors import ConfigError, InputError, UavlocError, os_reason  # noqa: E402
 
 app = typer.Typer(
     name="uavloc",
@@ -91,7 +91,6 @@ def _emit(text: str) -> None:
         raise
     except OSError as exc:
         from uavloc.errors import StorageError
-        from uavloc.settings import os_reason
 
         raise StorageError(f"cannot write the answers to stdout: {os_reason(exc)}") from None
 
@@ -207,8 +206,6 @@ def _batch(file: Path, stdin: bool, base_dir: Path | None, method: str) -> None:
     except BrokenPipeError:
         raise  # stdout closed by its reader: main() ends quietly
     except OSError as exc:
-        from uavloc.settings import os_reason
-
         raise InputError(f"cannot read the requests from {str(file)!r}: {os_reason(exc)}") from None
     finally:
         if not stdin:
@@ -601,7 +598,7 @@ def main(argv: list[str] | None = None) -> int:
             raise
         if isinstance(exc, OSError):  # the machine, not the input: a file the code did not expect to fail
             where = f" {exc.filename!r}:" if getattr(exc, "filename", None) else ""
-            _error_line(f"error:{where} {_one_line(exc.strerror or exc)}")
+            _error_line(f"error:{where} {os_reason(exc)}")
             return 1
         if isinstance(exc, sqlite3.Error):
             _error_line(f"error: database: {_one_line(exc)}")

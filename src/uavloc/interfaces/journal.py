@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from uavloc.errors import InputError
+from uavloc.errors import InputError, os_reason
 from uavloc.settings import read_bytes
 
 #: The largest journal read back at start-up (many missions of many samples fit in it).
@@ -96,7 +96,7 @@ def read_journal(path: Path, repair: bool = False) -> JournalContents:
                 fh.flush()
                 os.fsync(fh.fileno())
         except OSError as exc:
-            raise InputError(f"cannot repair the journal {str(path)!r}: {exc.strerror or exc}") from None
+            raise InputError(f"cannot repair the journal {str(path)!r}: {os_reason(exc)}") from None
     starts = [i for i, item in enumerate(items) if item["op"] == "start"]
     if not starts:
         return JournalContents(None, [], False, tuple(notes))
@@ -129,7 +129,7 @@ class Journal:
                 finally:
                     os.close(dir_fd)
         except OSError as exc:
-            raise InputError(f"cannot open the journal {str(path)!r}: {exc.strerror or exc}") from None
+            raise InputError(f"cannot open the journal {str(path)!r}: {os_reason(exc)}") from None
 
     def append(self, lines: list[dict[str, Any]]) -> None:
         """Append lines with one write, then flush and fsync (raises ``OSError`` on failure)."""

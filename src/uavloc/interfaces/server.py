@@ -18,7 +18,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from uavloc.errors import ConfigError, UavlocError
+from uavloc.errors import ConfigError, UavlocError, os_reason
 from uavloc.interfaces import protocol as P
 from uavloc.interfaces.geo import origin_from_json, position_to_local, to_geodetic
 from uavloc.interfaces.journal import Journal, read_journal
@@ -86,7 +86,7 @@ class Server:
         except OSError as exc:
             self.fatal = True
             err = ConfigError(
-                f"cannot write the journal: {exc.strerror or exc}; the planner stops: restart it with the "
+                f"cannot write the journal: {os_reason(exc)}; the planner stops: restart it with the "
                 "same --journal once the disk is fixed (the journal holds every answered request)"
             )
             return self._finish(P.error_response(request.id, err, "journal"))

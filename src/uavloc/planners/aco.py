@@ -40,7 +40,7 @@ import numpy as np
 from cvxpy.error import SolverError
 from numpy.typing import NDArray
 
-from uavloc.errors import ConfigError
+from uavloc.errors import ConfigError, exception_line
 from uavloc.planners.aco_blocks import (
     DirectWaypointStep,
     PenaltyWaypointStep,
@@ -243,10 +243,6 @@ def _aco(
     return frame.back(u), status, len(objective), tuple(objective)
 
 
-def _reason(exc: Exception) -> str:
-    return f"{type(exc).__name__}: {exc}".splitlines()[0][:160]
-
-
 class Algorithm1(Planner):
     """The paper's Algorithm 1: P4 by ACO online, around the estimate ``p_proj`` of ``S_{n-1}``."""
 
@@ -275,7 +271,7 @@ class Algorithm1(Planner):
         except (RuntimeError, SolverError) as exc:
             # The predicted problem is infeasible (an empty region) or the conic solver failed:
             # keep closing in on the estimate rather than hover.
-            return Plan(init[0], f"fallback: {_reason(exc)}; one step toward the estimate")
+            return Plan(init[0], f"fallback: {exception_line(exc)}; one step toward the estimate")
         return Plan(project_to_step_set(u[0], obs.previous_m, sc), status, iterations, objective)
 
 
@@ -320,7 +316,7 @@ class Baseline1(Planner):
             except (RuntimeError, SolverError) as exc:
                 path, status, iterations, objective = (
                     np.array(init[1:]),
-                    f"fallback: {_reason(exc)}; the straight path",
+                    f"fallback: {exception_line(exc)}; the straight path",
                     0,
                     (),
                 )

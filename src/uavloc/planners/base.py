@@ -34,7 +34,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from uavloc.errors import ConfigError
+from uavloc.errors import ConfigError, exception_line
 from uavloc.estimation import RangeStats
 from uavloc.planners.stepset import infeasibility
 from uavloc.region.analysis import RegionSummary
@@ -180,7 +180,7 @@ class Planner(ABC):
                         plan.objective,
                     )
             except Exception as exc:
-                reason = f"{type(exc).__name__}: {exc}".splitlines()[0][:200]
+                reason = exception_line(exc)
                 plan = Plan(obs.previous_m.copy(), f"fallback: {reason}")
         status = plan.status
         if any("inaccurate" in str(w.message) for w in caught):
