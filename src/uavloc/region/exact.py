@@ -232,9 +232,12 @@ def boundary_arcs(region: ConfidenceRegion) -> Arcs:
     circ_outer[: int(has_outer.sum())] = True
     circ_c = centers[circ_ann]
     # Two annuli of one centre may share a circle ([10, 25] and [20, 25]): one copy bounds the region.
-    _, first_copy = np.unique(np.column_stack([circ_c, circ_r, circ_outer]), axis=0, return_index=True)
-    if len(first_copy) < len(circ_r):
-        keep = np.sort(first_copy)
+    keys = list(zip(*circ_c.T.tolist(), circ_r.tolist(), circ_outer.tolist(), strict=True))
+    if len(set(keys)) < len(keys):  # a set, not np.unique: a few microseconds on this hot path
+        first: dict[tuple[float, float, float, bool], int] = {}
+        for i, key in enumerate(keys):
+            first.setdefault(key, i)
+        keep = np.array(sorted(first.values()), dtype=np.intp)
         circ_ann, circ_r, circ_outer, circ_c = circ_ann[keep], circ_r[keep], circ_outer[keep], circ_c[keep]
     n_circ = len(circ_r)
     if n_circ == 0:  # no finite outer radius and no inner circle: the whole plane, unbounded
@@ -535,6 +538,15 @@ def farthest_point(region: RegionLike, point_m: ArrayLike) -> tuple[FloatArray, 
     return _pick_extreme(np.vstack([radial_q, ends]), np.concatenate([radial_d, end_d]), -1.0, arcs)
 
 
+def arc_area_term(center: FloatArray, r: FloatArray, t0: FloatArray, t1: FloatArray) -> FloatArray:
+    """Green's integral ``1/2 (x dy - y dx)`` along counter-clockwise arcs from ``t0`` to ``t1``."""
+    cx, cy = center[..., 0], center[..., 1]
+    with np.errstate(invalid="ignore"):
+        return 0.5 * (
+            r * r * (t1 - t0) + r * cx * (np.sin(t1) - np.sin(t0)) - r * cy * (np.cos(t1) - np.cos(t0))
+        )
+
+
 def area_m2(region: RegionLike) -> float:
     r"""Return the area of ``region`` in m^2 (0 if empty, ``inf`` if unbounded), exactly.
 
@@ -550,13 +562,8 @@ def area_m2(region: RegionLike) -> float:
     if not arcs.region.is_bounded:
         return math.inf
     c = arcs.centers_m - arcs.centers_m.mean(axis=0)
-    t0, t1, r = arcs.start_rad, arcs.start_rad + arcs.span_rad, arcs.radii_m
-    part = (
-        r * r * arcs.span_rad
-        + r * c[:, 0] * (np.sin(t1) - np.sin(t0))
-        - r * c[:, 1] * (np.cos(t1) - np.cos(t0))
-    )
-    return float(max(0.5 * np.sum(np.where(arcs.outer, part, -part)), 0.0))
+    part = arc_area_term(c, arcs.radii_m, arcs.start_rad, arcs.start_rad + arcs.span_rad)
+    return float(max(np.sum(np.where(arcs.outer, part, -part)), 0.0))
 
 
 def support_point(region: RegionLike, direction: ArrayLike) -> FloatArray | None:

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavloc.region.enclosing import minimum_enclosing_circle
-from uavloc.region.exact import Arcs
+from uavloc.region.exact import Arcs, arc_area_term
 
 FloatArray = NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
@@ -116,10 +116,10 @@ def intersect_many(arcs: Arcs, centers_m: FloatArray, inner_m: FloatArray, outer
     frac = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0])
     t0 = arcs.start_rad[None, :, None] + lo1
     t1 = arcs.start_rad[None, :, None] + hi1
-    part1 = _arc_area(cen[None, :, None, :], arcs.radii_m[None, :, None], t0, t1)
+    part1 = arc_area_term(cen[None, :, None, :], arcs.radii_m[None, :, None], t0, t1)
     area += np.sum(np.where(keep1, np.where(arcs.outer[None, :, None], part1, -part1), 0.0), axis=(1, 2))
     for r_c, lo2, hi2, keep2, is_outer in pieces2:
-        part2 = _arc_area(uc[:, None, :], r_c[:, None], lo2, hi2)
+        part2 = arc_area_term(uc[:, None, :], r_c[:, None], lo2, hi2)
         area += np.sum(np.where(keep2, part2 if is_outer else -part2, 0.0), axis=1)
     # Boundary samples of every kept piece, flattened with the index of their candidate.
     owners, xs, ys = [], [], []
@@ -186,12 +186,3 @@ def _argmax_per_group(
     best = np.maximum.reduceat(values, first)
     hits = np.flatnonzero(values == best[slot])
     return hits[np.searchsorted(slot[hits], np.arange(first.size))]
-
-
-def _arc_area(center: FloatArray, r: FloatArray, t0: FloatArray, t1: FloatArray) -> FloatArray:
-    """Green's integral ``1/2 (x dy - y dx)`` along counter-clockwise arcs from ``t0`` to ``t1``."""
-    cx, cy = center[..., 0], center[..., 1]
-    with np.errstate(invalid="ignore"):
-        return 0.5 * (
-            r * r * (t1 - t0) + r * cx * (np.sin(t1) - np.sin(t0)) - r * cy * (np.cos(t1) - np.cos(t0))
-        )
