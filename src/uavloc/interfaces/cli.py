@@ -31,7 +31,7 @@ import contextlib  # noqa: E402
 import functools  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
-from collections.abc import Callable, Iterator  # noqa: E402
+from collections.abc import Callable  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import IO, Annotated, Any  # noqa: E402
 
@@ -148,35 +148,16 @@ def _stdin_bytes() -> IO[bytes]:
     return io.BytesIO(sys.stdin.read().encode("utf-8", "surrogateescape"))
 
 
-def _lines(stream: IO[bytes], limit: int) -> Iterator[bytes | None]:
-    r"""Lines of a byte stream, split on ``\n`` only; None for a line longer than ``limit`` bytes.
-
-    Only ``\n`` ends a line: a U+2028 or a carriage return inside a JSON string is part of it.
-    A line is returned as soon as its newline arrives, so a pipe is answered as it is written.
-    """
-    while True:
-        line = stream.readline(limit + 1)
-        if not line:
-            return
-        if len(line) > limit and not line.endswith(b"\n"):
-            while True:  # skip the rest of the over-long line, a bounded chunk at a time
-                rest = stream.readline(1 << 20)
-                if not rest or rest.endswith(b"\n"):
-                    break
-            yield None
-            continue
-        yield line[:-1] if line.endswith(b"\n") else line
-
-
 def _batch(file: Path, stdin: bool, base_dir: Path | None, method: str) -> None:
     from uavloc.interfaces.chebyshev_io import parse_json, parse_request, solve_request
+    from uavloc.interfaces.lines import bounded_lines
     from uavloc.settings import MAX_FILE_BYTES, open_regular
 
     stream = _stdin_bytes() if stdin else open_regular(file, "request file", InputError)
     failures = 0
     first = ""
     try:
-        for number, line in enumerate(_lines(stream, MAX_FILE_BYTES), start=1):
+        for number, line in enumerate(bounded_lines(stream, MAX_FILE_BYTES), start=1):
             if line is not None and not line.strip():
                 continue
             try:

@@ -22,6 +22,7 @@ from uavloc.errors import ConfigError, UavlocError, os_reason
 from uavloc.interfaces import protocol as P
 from uavloc.interfaces.geo import origin_from_json, position_to_local, to_geodetic
 from uavloc.interfaces.journal import Journal, read_journal
+from uavloc.interfaces.lines import bounded_lines
 from uavloc.online import FIELD_SETTINGS, MAX_MEASUREMENTS, MissionSettings, OnlinePlanner
 from uavloc.planners import make_planner, planner_class
 from uavloc.scenario import Scenario
@@ -250,36 +251,16 @@ def _scenario(f: dict[str, Any]) -> Scenario:
     return Scenario.from_dict(P.object_field(f, "scenario", "start"))
 
 
-def read_request_line(stream: IO[bytes]) -> tuple[bytes | None, bool]:
-    """The next line (without its newline) and whether it was too long; ``(None, False)`` at EOF.
-
-    At most :data:`~uavloc.interfaces.protocol.MAX_LINE_BYTES` are kept; the rest of a longer
-    line is read and dropped in small pieces, so a hostile line cannot exhaust memory.
-    """
-    line = stream.readline(P.MAX_LINE_BYTES + 1)
-    if not line:
-        return None, False
-    if len(line) > P.MAX_LINE_BYTES and not line.endswith(b"\n"):
-        while True:
-            rest = stream.readline(1 << 16)
-            if not rest or rest.endswith(b"\n"):
-                return b"", True
-    return line.rstrip(b"\n").rstrip(b"\r"), False
-
-
 def serve(inp: IO[bytes], out: IO[str], journal_path: Path | None = None, log: IO[str] | None = None) -> int:
     """Serve requests from ``inp`` until EOF; return the exit status (1 if the journal failed)."""
     server = Server(journal_path, log)
-    while True:
-        raw, too_long = read_request_line(inp)
+    for raw in bounded_lines(inp, P.MAX_LINE_BYTES):
         if raw is None:
-            return 0
-        if too_long:
             exc = P.ProtocolError(f"request line longer than {P.MAX_LINE_BYTES} bytes: skipped", "too_long")
             response = server._finish(P.error_response(None, exc))
         else:
             try:
-                text = raw.decode("utf-8")
+                text = raw.rstrip(b"\r").decode("utf-8")  # a CRLF client's line
             except UnicodeDecodeError:
                 response = server._finish(
                     P.error_response(None, P.ProtocolError("the line is not UTF-8 text", "bad_json"))
@@ -290,6 +271,7 @@ def serve(inp: IO[bytes], out: IO[str], journal_path: Path | None = None, log: I
         out.flush()
         if server.fatal:
             return 1
+    return 0
 
 
 def serve_stdio(journal_path: Path | None) -> int:
