@@ -103,7 +103,7 @@ def test_penalty_block_matches_the_dual_in_the_large_penalty_limit(model):
     u_new = (prev + np.array([60.0, 40.0]))[None, :]
     frame = _Frame(estimate, sc.step_m)
     pred = OuterRadiusModel.of(sc, model).in_units_of(sc.step_m)
-    _, _, exact_value, _ = _direct_weights(summary.region, u_new, pred, frame, use_inner=True)
+    _, _, exact_value = _direct_weights(summary.region, u_new, pred, frame, use_inner=True)
     u_k, b_k, a_k = _known_terms(summary.region, frame, use_inner=True)
     step = PenaltyWeightStep(u_k, b_k, a_k, 1, pred, 1e5, 1e5, use_inner=True)
     _, _, value = step.solve(frame.to(u_new))
@@ -120,7 +120,7 @@ def test_direct_weights_are_the_relaxed_dual_of_the_predicted_region():
     frame = _Frame(summary.estimate_m, sc.step_m)
     pred = OuterRadiusModel.of(sc, "paper").in_units_of(sc.step_m)
     u_new = (prev + np.array([0.0, 100.0]))[None, :]
-    phi, omega, value, _ = _direct_weights(summary.region, u_new, pred, frame, use_inner=True)
+    phi, omega, value = _direct_weights(summary.region, u_new, pred, frame, use_inner=True)
     d = np.hypot(*(u_new[0] - summary.estimate_m))
     predicted = summary.region.with_annulus(u_new[0], 0.0, d + sc.eta_per_m * d * d)  # (22)
     sol = relaxed_fast(predicted)

@@ -52,6 +52,7 @@ from uavloc.planners.aco_blocks import (
 from uavloc.planners.base import Observation, Plan, Planner
 from uavloc.planners.stepset import project_to_step_set, toward
 from uavloc.region import ConfidenceRegion, relaxed_dual, relaxed_fast
+from uavloc.region.relaxed import scale_region
 from uavloc.scenario import Scenario
 from uavloc.sensing import OUTER_MODELS, OuterModelName, OuterRadiusModel
 from uavloc.settings import MAX_ITERATIONS
@@ -115,12 +116,15 @@ class _Frame:
 
 
 def _known_terms(region: ConfidenceRegion, frame: _Frame, use_inner: bool) -> tuple[FloatArray, ...]:
-    """Scaled centres and the constants ``b = O^2 - |u|^2``, ``a = I^2 - |u|^2`` of the known annuli."""
-    u = frame.to(region.centers_m)
-    d = np.hypot(u[:, 0], u[:, 1])
-    outer = region.outer_m / frame.scale
-    inner = region.inner_m / frame.scale if use_inner else np.zeros(len(region))
-    return u, (outer - d) * (outer + d), (inner - d) * (inner + d)
+    """The known annuli's scaled centres and constants ``b = O^2 - |u|^2``, ``a = I^2 - |u|^2``.
+
+    In the frame's coordinates (:func:`~uavloc.region.relaxed.scale_region`); ``I = 0`` without
+    ``use_inner``.
+    """
+    scaled = scale_region(region, frame.origin, frame.scale)
+    d = np.hypot(scaled.u[:, 0], scaled.u[:, 1])
+    a = scaled.a if use_inner else -d * d
+    return scaled.u, scaled.b, a
 
 
 # --------------------------------------------------------------------------- direct formulation
@@ -131,25 +135,24 @@ def _direct_weights(
     frame: _Frame,
     use_inner: bool,
     reference: bool = False,
-) -> tuple[FloatArray, FloatArray, float, float]:
+) -> tuple[FloatArray, FloatArray, float]:
     """Block 1 of the direct formulation: the exact dual (17) of the predicted region.
 
-    Returns the weights ``phi`` (known then new), ``omega`` (known), the optimal value ``R^2``
-    (scaled) and ``t`` (1 at any optimum with ``R > 0``). The fast path solves it exactly
+    Returns the weights ``phi`` (known then new), ``omega`` (known) and the optimal value ``R^2``
+    (scaled; the dual's ``t`` is 1 at any optimum with ``R > 0``). The fast path solves it exactly
     (:func:`~uavloc.region.relaxed_fast`); the reference path solves the dual (17) in cvxpy.
     """
     dist = np.hypot(*frame.to(new_u).T)
     inner = known.inner_m if use_inner else np.zeros(len(known))
-    predicted = known.with_annuli(
-        new_u, np.zeros(len(new_u)), pred.outer_m(np.atleast_1d(dist)) * frame.scale
-    )
     predicted = ConfidenceRegion(
-        predicted.centers_m, np.concatenate([inner, np.zeros(len(new_u))]), predicted.outer_m
+        np.vstack([known.centers_m, np.reshape(new_u, (-1, 2))]),
+        np.concatenate([inner, np.zeros(len(new_u))]),
+        np.concatenate([known.outer_m, pred.outer_m(np.atleast_1d(dist)) * frame.scale]),
     )
     sol = relaxed_dual(predicted) if reference else relaxed_fast(predicted)
     if not sol.ok:
         raise RuntimeError(f"predicted relaxed problem is {sol.status}")
-    return sol.phi, sol.omega[: len(known)], (sol.radius_m / frame.scale) ** 2, 1.0
+    return sol.phi, sol.omega[: len(known)], (sol.radius_m / frame.scale) ** 2
 
 
 # --------------------------------------------------------------------------- the ACO loop
@@ -184,11 +187,11 @@ def _aco(
         )
         u_known = frame.to(known.centers_m)
         k = len(known)
-        phi, omega, value, _t = _direct_weights(known, frame.back(u), pred, frame, use_inner, reference)
+        phi, omega, value = _direct_weights(known, frame.back(u), pred, frame, use_inner, reference)
         objective.append(value)
         for _ in range(settings.max_iter):
             nxt = waypoints(u_known.T @ (phi[:k] - omega), phi[k:], u, start, lo, hi)
-            phi_n, omega_n, value_n, _t = _direct_weights(
+            phi_n, omega_n, value_n = _direct_weights(
                 known, frame.back(nxt), pred, frame, use_inner, reference
             )
             if value_n > value:  # block 2 was solved only to the conic solver's tolerance: keep u
@@ -210,9 +213,15 @@ def _aco(
         waypoint_step = None if single else PenaltyWaypointStep(m).solve
     else:
         weights = partial(
-            penalty_weights_fast, u_known, b_known, a_known, pred=pred, c1=settings.c1, c2=settings.c2
+            penalty_weights_fast,
+            u_known,
+            b_known,
+            a_known,
+            pred=pred,
+            c1=settings.c1,
+            c2=settings.c2,
+            use_inner=use_inner,
         )
-        weights = partial(weights, use_inner=use_inner)
         waypoint_step = None if single else penalty_waypoints_fast
     for _ in range(settings.max_iter):
         z, phi, value = weights(u)
