@@ -105,7 +105,7 @@ def test_two_sweeps_on_one_database_fly_disjoint_episodes(tmp_path):
     first = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     second = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
-        _wait_until_open((first.pid, second.pid), db, timeout_s=60)
+        _wait_until_open((first.pid, second.pid), db, timeout_s=20)  # within SQLite's 30 s busy wait
     finally:
         gate.execute("ROLLBACK")
         gate.close()

@@ -331,3 +331,6 @@ def test_a_circle_shared_by_two_annuli_or_measured_twice_bounds_the_region_once(
     again = add_annulus(arcs, [30, 0], 12, 24)  # the same measurement re-sent
     assert again.count == arcs.count and area_m2(again) == pytest.approx(area_m2(arcs), rel=1e-12)
     assert area_m2(boundary_arcs(again.region)) == pytest.approx(area_m2(arcs), rel=1e-12)
+    # The circle again, the region now on its other side: nothing is left, both ways.
+    outside = add_annulus(arcs, [30, 0], 24, 60)
+    assert area_m2(outside) == pytest.approx(area_m2(boundary_arcs(outside.region)), abs=1e-9)

@@ -235,6 +235,10 @@ def test_bad_input_is_one_line_and_exit_status_2(repro_dir, tmp_path, capsys):
     assert "altitude_m (h) = 1000" in _error_of(
         capsys, huge, "--scheme", "alg2", "--origin", ORIGIN_ARG, *common
     )
+    assert "is the source itself" in _error_of(
+        capsys, journal, "--origin", ORIGIN_ARG, "--format", "geojson", "--out", journal
+    )
+    assert json.loads(journal.read_text().splitlines()[0])["op"] == "start"  # the journal kept
     assert not out.exists()
 
 

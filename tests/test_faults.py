@@ -248,6 +248,7 @@ def test_nul_bytes_and_huge_numbers_in_paths_and_settings(tmp_path, capsys):
         ("[scenario]\ntransmit_power_w = 1e-9\n", "the range noise eta d^2 at the far corner"),
         ("a = " + "[" * 5000 + "]" * 5000 + "\n", "nested too deeply"),
         ("a = " + "9" * 5000 + "\n", "is not valid TOML"),
+        ("[scenario]\naltitude_m = 0x" + "F" * 5000 + "\n", "altitude_m is an integer of over 4,000 digits"),
     ):
         cfg = tmp_path / "c.toml"
         cfg.write_text(toml)
@@ -346,7 +347,7 @@ def test_ctrl_c_in_the_first_seconds_of_a_sweep(tmp_path):
                 "--planners",
                 "orbit",
                 "--targets",
-                "4",
+                "80",  # a sweep of about 7 s: every Ctrl-C below lands while it runs
                 "--seeds",
                 "2",
                 "--workers",

@@ -450,7 +450,22 @@ def test_save_writes_a_session_that_loads(tmp_path):
     assert r["ok"] and r["events"] == 4
     assert OnlinePlanner.load(tmp_path / "s.jsonl").next_waypoint().waypoint_m.tolist() == nxt["waypoint"]
     bad = server.handle(_line_of({"op": "save", "path": str(tmp_path / "no" / "s.jsonl")}))
-    assert not bad["ok"] and "does not exist" in bad["error"]
+    assert not bad["ok"] and "does not exist" in bad["error"] and bad["code"] == "bad_request"
+
+
+def test_a_save_the_disk_refuses_is_a_storage_error_and_the_session_goes_on(tmp_path, monkeypatch):
+    server = Server(None, io.StringIO())
+    assert server.handle(_line_of(_start(np.random.default_rng(4), planner="orbit")))["ok"]
+
+    def no_space(src, dst):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "replace", no_space)
+    r = server.handle(_line_of({"op": "save", "path": str(tmp_path / "s.jsonl")}))
+    assert not r["ok"] and r["code"] == "storage" and "No space left on device" in r["error"]
+    assert list(tmp_path.iterdir()) == []  # no temporary file left
+    monkeypatch.undo()
+    assert server.handle(_line_of({"op": "next"}))["ok"]
 
 
 def test_a_file_that_is_not_a_journal_is_refused_and_left_as_it_was(tmp_path):
@@ -470,6 +485,10 @@ def test_a_file_that_is_not_a_journal_is_refused_and_left_as_it_was(tmp_path):
     os.mkfifo(fifo)
     with pytest.raises(InputError, match="is a FIFO"):
         Server(fifo, io.StringIO())
+    link = tmp_path / "link.jsonl"  # a dangling link: a new journal, created where it points
+    link.symlink_to(tmp_path / "target.jsonl")
+    Server(link, io.StringIO()).journal.close()
+    assert (tmp_path / "target.jsonl").is_file() and link.is_symlink()
     torn = tmp_path / "torn.jsonl"  # the first write cut short by a crash: a journal, repaired
     torn.write_bytes(b'{"op": "sta')
     log = io.StringIO()

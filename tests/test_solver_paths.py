@@ -86,7 +86,7 @@ def _objective_scale(name, obs, plan):
 def test_both_paths_decide_alike_at_every_step(name, settings, scenario):
     sc = SCENARIOS[scenario]
     res = fly(sc, make_planner(name, **settings), 3, MissionSettings(score_ml=False))
-    checked = 0
+    checked = scored = 0
     for obs in observations(res):
         a, b = _plan_both(name, obs, settings, obs.n)
         moved = float(np.hypot(*(a.waypoint_m - b.waypoint_m)))
@@ -97,8 +97,11 @@ def test_both_paths_decide_alike_at_every_step(name, settings, scenario):
         elif name == "exact" and a.objective:  # the fast path scores its winner exactly, not by a bound
             gap = abs(a.objective[-1] - b.objective[-1])
             assert gap <= OBJECTIVE_RTOL * _objective_scale(name, obs, a), (obs.n, gap)
+            scored += 1
         checked += 1
     assert checked == sc.num_waypoints
+    if name == "exact" and scenario == "held-out":  # at Table I's target all 8 steps are transit
+        assert scored >= 2
 
 
 @pytest.mark.parametrize("settings", [{}, {"formulation": "direct"}], ids=["penalty", "direct"])

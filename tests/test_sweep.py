@@ -357,7 +357,14 @@ def test_enumeration_streams_and_memory_does_not_grow_with_the_sweep(tmp_path):
             ["--planners", "orbit,lawnmower", "--targets", "100000", "--seeds", "200"],
             "the sweep has 40,000,000 episodes; the limit is 10,000,000",
         ),
-        (["--planners", "orbit,orbit"], "planners lists 'orbit' more than once"),
+        (["--planners", "orbit,orbit"], "--planners: planners lists 'orbit' more than once"),
+        # the flag whose value is wrong is named, not the others given with it
+        (["--seeds", "0", "--targets", "3", "--planners", "orbit"], "error: --seeds: seeds = 0 must be >= 1"),
+        # a limit that only the flags together exceed names them all
+        (
+            ["--planners", "orbit,lawnmower", "--targets", "100000", "--seeds", "200"],
+            "error: --planners, --targets, --seeds: the sweep has 40,000,000 episodes",
+        ),
     ],
 )
 def test_sweep_limits_are_refused_at_once(tmp_path, capsys, args, fragment):

@@ -33,10 +33,12 @@ class StorageError(UavlocError):
     """A file could not be read or written because of its state or the machine's.
 
     Disk full, permission denied, a read-only or immutable file, a damaged database. The message
-    names the file and says what was kept. Exit status 1: the input was fine.
+    names the file and says what was kept. Exit status 1: the input was fine. Code ``storage``
+    in the answers of ``uavloc plan --stdio``.
     """
 
     exit_status = 1
+    code = "storage"
 
 
 class IncompleteOutputError(UavlocError):

@@ -138,7 +138,7 @@ class GeoOrigin:
             if number_problem(value):
                 raise InputError(f"origin {name} must be a finite number of degrees, got {short_repr(value)}")
             if abs(value) > bound:
-                raise InputError(f"origin {name} = {float(value):g} is outside +-{bound:g} degrees")
+                raise InputError(f"origin {name} = {float(value):.10g} is outside +-{bound:g} degrees")
         why = number_problem(self.alt_m)
         if why:
             raise InputError(f"origin alt (metres) {why}, got {short_repr(self.alt_m)}")

@@ -11,8 +11,8 @@ import contextlib
 import dataclasses
 import math
 import os
+import secrets
 import stat
-import tempfile
 import tomllib
 import typing
 from collections.abc import Mapping
@@ -35,6 +35,8 @@ SOLVER_PATHS: tuple[str, ...] = ("fast", "reference")
 
 def short_repr(value: Any, limit: int = 60) -> str:
     """``repr(value)``, cut to keep an error message on one short line."""
+    if isinstance(value, int) and value.bit_length() > _PRINTABLE_INT_BITS:  # repr would raise
+        return f"an integer of {value.bit_length():,} bits"
     text = repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
@@ -193,21 +195,19 @@ def write_text_atomically(
         raise error(f"{what} {given!r} exists and is not a regular file; it was left unchanged")
     if not target.parent.is_dir():
         raise error(f"{what} {given!r}: the directory {str(target.parent)!r} does not exist")
-    if st is not None:
-        mode = stat.S_IMODE(st.st_mode)
-    else:
-        umask = os.umask(0)
-        os.umask(umask)
-        mode = 0o666 & ~umask
     kept = "the existing file is unchanged" if st is not None else "nothing was written"
     tmp = None
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
+        # Created with mode 0666, which the umask narrows as for any new file (mkstemp's 0600
+        # would not be); an existing file's own mode is copied over after.
+        tmp = str(target.parent / f".{target.name}.{secrets.token_hex(8)}.tmp")
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666)
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
-        os.chmod(tmp, mode)
+        if st is not None:
+            os.chmod(tmp, stat.S_IMODE(st.st_mode))
         os.replace(tmp, target)
         tmp = None
     except OSError as exc:
@@ -240,10 +240,35 @@ def read_toml(
     """Read a TOML file, or raise ``error`` with one line saying what is wrong with it."""
     text = read_text(path, what, error)
     try:
-        return tomllib.loads(text)
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{what} {str(path)!r} is not valid TOML: {exc}") from None
     except RecursionError:
         raise error(f"{what} {str(path)!r} is not valid TOML: nested too deeply") from None
     except ValueError as exc:  # e.g. an integer with more digits than Python converts
         raise error(f"{what} {str(path)!r} is not valid TOML: {str(exc).splitlines()[0]}") from None
+    huge = _huge_integer(data)
+    if huge:  # a hexadecimal literal escapes the digit limit above; no message could print it
+        raise error(f"{what} {str(path)!r}: {huge} is an integer of over 4,000 digits, too large a number")
+    return data
+
+
+_PRINTABLE_INT_BITS = 14_000  # 4,214 decimal digits, under Python's limit of 4,300
+
+
+def _huge_integer(value: Any, where: str = "") -> str:
+    """The key of the first integer in ``value`` too large for Python to print, or ``""``.
+
+    Python prints integers of up to 4,300 digits; larger ones (here only from hexadecimal TOML
+    literals) would make the error message itself fail. Smaller ones beyond the float range are
+    left to the fields' own checks, whose messages name the field.
+    """
+    if isinstance(value, int) and not isinstance(value, bool):
+        return (where or "a value") if value.bit_length() > _PRINTABLE_INT_BITS else ""
+    if isinstance(value, dict):
+        items = ((f"{where}.{k}" if where else str(k), v) for k, v in value.items())
+    elif isinstance(value, list):
+        items = ((f"{where}[{i}]", v) for i, v in enumerate(value))
+    else:
+        return ""
+    return next((found for key, item in items if (found := _huge_integer(item, key))), "")

@@ -259,8 +259,17 @@ def load_sweep(data: dict[str, Any], source: str, overrides: dict[str, Any]) -> 
     given = {k: v for k, v in overrides.items() if v is not None}
     try:
         return config, dataclasses.replace(spec, **given)
-    except ConfigError as exc:  # a flag's value, not the file's
-        raise ConfigError(f"{', '.join(f'--{k}' for k in given)}: {exc}") from None
+    except ConfigError as exc:  # a flag's value, not the file's: name the flags that fail alone
+        alone = [k for k in given if not _replaces(spec, k, given[k])]
+        raise ConfigError(f"{', '.join(f'--{k}' for k in alone or given)}: {exc}") from None
+
+
+def _replaces(spec: SweepSpec, key: str, value: Any) -> bool:
+    try:
+        dataclasses.replace(spec, **{key: value})
+    except ConfigError:
+        return False
+    return True
 
 
 def grid_scenarios(config: RunConfig, spec: SweepSpec) -> list[Scenario]:

@@ -459,7 +459,7 @@ def scenario(
 
     sc = Scenario.load_toml(config) if config else Scenario.paper()
     if out is not None:
-        if out.exists() and not out.is_dir() and not force:
+        if os.path.lexists(out) and not out.is_dir() and not force:  # a dangling link too
             raise InputError(f"--out {str(out)!r} exists; add --force to overwrite it")
         write_text_atomically(out, tomli_w.dumps(sc.to_dict()), "--out")
         print(f"wrote {out}")
@@ -605,6 +605,10 @@ def _error_line(text: str) -> None:
 def entry_point() -> None:  # pragma: no cover - exercised through the console script
     """Console-script entry: exit with :func:`main`'s status."""
     status = main()
+    # The command is over: a Ctrl-C now (during the interpreter's shutdown) must not turn its
+    # status into a death by SIGINT with no message.
+    with contextlib.suppress(ValueError):  # not the main thread
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
     if status == 130:
         # After a Ctrl-C that passed through some code on its way to main(), CPython may end the
         # process by SIGINT itself (status -2, not 130) although main() handled it. Run the exit

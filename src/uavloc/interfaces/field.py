@@ -6,6 +6,7 @@ the simulation commands of :mod:`uavloc.interfaces.cli`.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Annotated
 
@@ -64,6 +65,8 @@ def register(app: typer.Typer) -> None:
 
         if fmt not in FORMATS:
             raise InputError(f"--format must be one of {', '.join(FORMATS)}, got {fmt!r}")
+        if out.exists() and source.exists() and os.path.samefile(out, source):
+            raise InputError(f"--out {str(out)!r} is the source itself; give another file")
         home = parse_origin(origin) if origin is not None else None
         track = read_track(source, scheme)
         home = home or track.origin

@@ -18,10 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from uavloc.errors import InputError, os_reason
-from uavloc.settings import read_bytes
+from uavloc.settings import open_regular
 
-#: The largest journal read back at start-up (many missions of many samples fit in it).
-MAX_JOURNAL_BYTES = 256 * 1024 * 1024
 #: How every session's first line starts (``json.dumps`` of :meth:`OnlinePlanner.header`).
 _START = b'{"op": "start"'
 
@@ -56,9 +54,15 @@ def read_journal(path: Path, repair: bool = False) -> JournalContents:
     InputError
         A line other than the last is not a JSON object, or the file does not start a session.
     """
-    if not os.path.lexists(path):
+    if not os.path.exists(path):  # nor a dangling link: the journal is created through it
         return JournalContents(None, [], False, ())
-    data = read_bytes(path, "the journal", InputError, MAX_JOURNAL_BYTES)  # a FIFO or device is refused
+    # A regular file only (a FIFO would block, a device never end), of any size: one legal
+    # session of 1,000 measurements of 100,000 samples each is gigabytes.
+    with open_regular(path, "the journal", InputError) as fh:
+        try:
+            data = fh.read()
+        except OSError as exc:
+            raise InputError(f"cannot read the journal {str(path)!r}: {os_reason(exc)}") from None
     lines = data.split(b"\n")
     tail = lines.pop()  # the bytes after the last newline: empty unless the last write was torn
     notes: list[str] = []

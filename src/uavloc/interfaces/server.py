@@ -18,7 +18,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from uavloc.errors import ConfigError, UavlocError, os_reason
+from uavloc.errors import ConfigError, InputError, UavlocError, os_reason
 from uavloc.interfaces import protocol as P
 from uavloc.interfaces.geo import origin_from_json, position_to_local, to_geodetic
 from uavloc.interfaces.journal import Journal, read_journal
@@ -54,7 +54,7 @@ class Server:
                 try:
                     self.session = OnlinePlanner.replay(contents.header, contents.events)
                 except UavlocError as exc:  # its line numbers count from the session's header
-                    raise type(exc)(f"the journal {str(journal_path)!r}, its active session: {exc}") from None
+                    raise InputError(f"the journal {str(journal_path)!r}, active session: {exc}") from None
                 self._journaled = len(self.session.log)
                 here = self.session.position_m
                 where = "" if here is None else f", the UAV at ({here[0]:.1f}, {here[1]:.1f}) m"
