@@ -72,6 +72,11 @@ def test_ranges_request_with_relative_scenario(tmp_path, capsys):
         outer.append(float(ci.outer_m))
     region = ConfidenceRegion.from_annuli(req["waypoints"], inner, outer)
     assert res["exact"]["radius"] == pytest.approx(chebyshev_circle(region).radius_m, rel=1e-12)
+    # The scenario file is read once per version of it: an edited file is read again.
+    sc.replace(confidence=0.99).save_toml(tmp_path / "sub" / "s.toml")
+    os.utime(tmp_path / "sub" / "s.toml", ns=(1, 1))  # a new version even on a coarse clock
+    code, out, err = run(["chebyshev", path], capsys)
+    assert code == 0 and json.loads(out)["exact"]["radius"] > res["exact"]["radius"], err
 
 
 def test_empty_region_is_a_result_and_stdin_works(capsys, monkeypatch):

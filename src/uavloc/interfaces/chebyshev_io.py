@@ -27,7 +27,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import stat
 import time
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -152,7 +155,7 @@ def _region_from_ranges(
         path = Path(ref)
         if not path.is_absolute() and base_dir is not None:
             path = base_dir / path
-        scenario = Scenario.load_toml(path)
+        scenario = _load_scenario(path)
     rows = obj["ranges"]
     if not isinstance(rows, list) or len(rows) != len(waypoints):
         got = len(rows) if isinstance(rows, list) else type(rows).__name__
@@ -170,6 +173,22 @@ def _region_from_ranges(
         ci = confidence_interval(samples, scenario.altitude_m, level)
         inner[i], outer[i] = float(ci.inner_m), float(ci.outer_m)
     return ConfidenceRegion(waypoints, inner, outer)
+
+
+def _load_scenario(path: Path) -> Scenario:
+    """The scenario file at ``path``, read once per version of the file (a batch names it often)."""
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return Scenario.load_toml(path)  # its one-line error
+    if not stat.S_ISREG(st.st_mode):
+        return Scenario.load_toml(path)
+    return _scenario_of_version(str(path), st.st_mtime_ns, st.st_size)
+
+
+@lru_cache(maxsize=16)
+def _scenario_of_version(path: str, mtime_ns: int, size: int) -> Scenario:
+    return Scenario.load_toml(path)
 
 
 def _finite_or_none(x: float) -> float | None:
