@@ -471,3 +471,25 @@ def test_answers_that_cannot_be_written_are_the_machines_failure(tmp_path):
         )
     assert run.returncode == 1, run.stderr
     assert run.stderr == "error: cannot write the answers to stdout: No space left on device\n"
+
+
+def test_old_outputs_stay_until_every_new_one_is_in(tmp_path, monkeypatch):
+    from uavloc.errors import StorageError
+    from uavloc.experiments import outdir
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "stale.csv").write_text("an output this run does not write")
+    real_replace = os.replace
+
+    def fail_on_b(src, dst):
+        if Path(dst).name == "b.csv":
+            raise OSError(28, "No space left on device")
+        real_replace(src, dst)
+
+    monkeypatch.setattr(outdir.os, "replace", fail_on_b)
+    managed = ["a.csv", "b.csv", "stale.csv"]
+    with pytest.raises(StorageError, match="1 of the 2 new file"), outdir.output_dir(out, managed) as outputs:
+        for name in ("a.csv", "b.csv"):
+            outputs.make([name], lambda d, name=name: (d / name).write_text(name))
+    assert (out / "stale.csv").exists()  # a failed move loses no old output

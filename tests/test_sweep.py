@@ -118,6 +118,15 @@ def test_writing_an_episode_twice_adds_nothing(tmp_path):
         assert store.write(result, "test") is False
         assert store.query("SELECT COUNT(*) FROM episodes")[0][0] == 1
         assert store.query("SELECT COUNT(*) FROM waypoints")[0][0] == len(result.waypoints) == 3 + 3
+        # Any other constraint that fails is an error, never a silent "duplicate"
+        store.conn.execute(
+            "CREATE TRIGGER refuse BEFORE INSERT ON waypoints "
+            "BEGIN SELECT RAISE(ABORT, 'a check failed'); END"
+        )
+        fresh = run_episode(list(episodes(config, spec))[1])
+        with pytest.raises(sqlite3.IntegrityError, match="a check failed"):
+            store.write(fresh, "test")
+        assert store.query("SELECT COUNT(*) FROM episodes")[0][0] == 1  # rolled back whole
 
 
 def test_ctrl_c_keeps_finished_episodes(tmp_path):
