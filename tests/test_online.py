@@ -286,6 +286,18 @@ def test_an_empty_region_is_repaired_by_tolerating_the_fewest_misses():
     assert session.misses_tolerated == 1 and session.summary.region.contains(OTHER.target_m)
 
 
+@pytest.mark.parametrize("name", ["alg1", "alg2", "baseline2", "crb", "exact", "orbit"])
+def test_every_online_planner_plans_on_a_repaired_region(name):
+    settings = dataclasses.replace(EXACT, repair_empty=True)
+    session, rng = _session(planner=make_planner(name), settings=settings)
+    _missing_measurement(session, rng, [400.0, 300.0])
+    assert session.misses_tolerated == 1
+    proposal = session.next_waypoint()
+    assert math.dist(proposal.waypoint_m, [400.0, 300.0]) <= OTHER.step_m + 1e-6
+    if name == "alg1":  # the relaxation (16) of a repaired region is infeasible: no solve is tried
+        assert proposal.status == "fallback: the region was repaired; one step toward the estimate"
+
+
 def test_without_the_repair_the_papers_region_stays_empty():
     session, rng = _session(settings=EXACT)
     res = _missing_measurement(session, rng, [400.0, 300.0])
