@@ -1,8 +1,11 @@
-"""Type checks for settings read from files: each value must fit its dataclass field.
+"""Settings and the files they come from: type checks, limits, bounded reads, atomic writes.
 
 TOML has integers, floats, booleans and strings; a setting's dataclass field says which it needs.
 A mismatch (``max_iter = 2.5``, ``score_ml = "no"``) is a one-line :class:`ConfigError` naming
-the table and key, instead of a failure deep inside a solver.
+the table and key, instead of a failure deep inside a solver. The rules every input file and
+number follow live here once: regular files of bounded size (:func:`read_bytes`), a finite number
+(:func:`number_problem`), a short echo of a bad value (:func:`short_repr`), and a file written
+all at once (:func:`write_text_atomically`).
 """
 
 from __future__ import annotations
@@ -25,12 +28,12 @@ from uavloc.errors import ConfigError, InputError, StorageError, UavlocError, os
 #: or ``"reference"`` (the straightforward cvxpy formulation of each step, as the paper states it).
 #: The two make the same decisions; the tests check it step by step.
 SolverPath = Literal["fast", "reference"]
+SOLVER_PATHS: tuple[str, ...] = ("fast", "reference")
 
 #: Most Gaussian draws of one sampling step (the projection's, SCA's extreme point): memory, time.
 MAX_DRAWS = 100_000
 #: Most iterations of one planning step's loop (SCA, ACO): a step must end within its hover.
 MAX_ITERATIONS = 10_000
-SOLVER_PATHS: tuple[str, ...] = ("fast", "reference")
 
 
 def short_repr(value: Any, limit: int = 60) -> str:

@@ -440,8 +440,8 @@ def add_annulus(arcs: Arcs, center_m: ArrayLike, inner_m: float, outer_m: float)
     ]
 
     # 2. A's circles, cut where they cross the old arcs, kept where they lie in S. A circle that an
-    # old arc of the same kind already lies on (the same measurement twice) adds nothing: S is on
-    # the same side of it. (On the other side, S ∩ A has no area, and step 1 keeps nothing of it.)
+    # old arc of the same kind already lies on (the same measurement twice) adds nothing: S lies on
+    # the same side of it, and step 1 kept those arcs.
     same_centre = np.hypot(*(arcs.centers_m - u).T) <= tol
     for r, is_outer in radii:
         if np.any(same_centre & (np.abs(arcs.radii_m - r) <= tol) & (arcs.outer == is_outer)):
