@@ -33,3 +33,12 @@ def paper_regions(seed: int, count: int, sizes: tuple[int, int] = (2, 18)):
         k = int(rng.integers(sizes[0], sizes[1] + 1))
         out.append(random_region(rng, num_annuli=k))
     return out
+
+
+def sweep_args(db, config=None, *, planners="orbit", targets=1, seeds=1, **flags) -> list[str]:
+    """The arguments of ``uavloc sweep`` on the database ``db`` (``flags``: ``--name value``)."""
+    args = ["sweep", *([str(config)] if config is not None else []), "--db", str(db)]
+    args += ["--planners", planners, "--targets", str(targets), "--seeds", str(seeds)]
+    for name, value in flags.items():
+        args += [f"--{name}", str(value)]
+    return args

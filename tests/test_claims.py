@@ -13,6 +13,7 @@ import sqlite3
 import numpy as np
 import pytest
 
+from conftest import sweep_args
 from uavloc.experiments.claims import (
     best_share,
     claims_markdown,
@@ -272,19 +273,7 @@ def test_report_counts_empty_regions_and_misses(tmp_path, capsys):
 
 def test_report_never_pools_root_seeds_or_settings(tmp_path, capsys):
     db = tmp_path / "mixed.db"
-    base = [
-        "sweep",
-        "--db",
-        str(db),
-        "--planners",
-        "orbit",
-        "--targets",
-        "1",
-        "--seeds",
-        "2",
-        "--workers",
-        "1",
-    ]
+    base = sweep_args(db, seeds=2, workers=1)
     short = tmp_path / "short.toml"
     short.write_text("[scenario]\nnum_waypoints = 2\n[mission]\nscore_ml = false\n")
     other = tmp_path / "other.toml"

@@ -10,6 +10,7 @@ import time
 
 import pytest
 
+from conftest import sweep_args
 from uavloc.experiments.config import parse_config
 from uavloc.experiments.store import Owner, Store
 from uavloc.experiments.sweep import SweepSpec, episodes, run_sweep
@@ -19,10 +20,8 @@ CONFIG = "[scenario]\nnum_waypoints = 3\n\n[mission]\nestimator = 'exact'\nscore
 
 
 def _sweep_cmd(cfg, db, targets, workers=1, planners="orbit,lawnmower"):
-    return [
-        sys.executable, "-m", "uavloc", "sweep", str(cfg), "--db", str(db), "--planners", planners,
-        "--targets", str(targets), "--seeds", "2", "--workers", str(workers),
-    ]  # fmt: skip
+    args = sweep_args(db, cfg, planners=planners, targets=targets, seeds=2, workers=workers)
+    return [sys.executable, "-m", "uavloc", *args]
 
 
 def _wait_until_open(pids, path, timeout_s):
@@ -161,20 +160,7 @@ def test_cli_says_what_another_sweep_is_flying(tmp_path, capsys):
     with Store(db) as store:
         me = Owner.this_process(77)
         store.claim([e.key for e in episodes(config, spec)], me)
-    args = [
-        "sweep",
-        str(cfg),
-        "--db",
-        str(db),
-        "--planners",
-        "orbit",
-        "--targets",
-        "1",
-        "--seeds",
-        "2",
-        "--seed",
-        "4",
-    ]
+    args = sweep_args(db, cfg, seeds=2, seed=4)
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "nothing flown here: 0 episode(s) already in" in out and "2 being flown by another sweep" in out

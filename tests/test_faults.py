@@ -21,6 +21,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import sweep_args
 from uavloc.experiments import cluster
 from uavloc.interfaces.cli import main
 
@@ -336,23 +337,9 @@ def test_ctrl_c_in_the_first_seconds_of_a_sweep(tmp_path):
     # machine, far longer when the suite loads both cores), where no program can catch it.
     for i, delay in enumerate((0.0, 0.5, 1.5, 3.0)):
         db = tmp_path / f"c{i}.db"
+        # 80 targets: a sweep of about 7 s, so every Ctrl-C below lands while it runs
         proc = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "uavloc",
-                "sweep",
-                "--db",
-                str(db),
-                "--planners",
-                "orbit",
-                "--targets",
-                "80",  # a sweep of about 7 s: every Ctrl-C below lands while it runs
-                "--seeds",
-                "2",
-                "--workers",
-                "2",
-            ],
+            [sys.executable, "-m", "uavloc", *sweep_args(db, targets=80, seeds=2, workers=2)],
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             start_new_session=True,

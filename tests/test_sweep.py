@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 
+from conftest import sweep_args
 from uavloc.errors import ConfigError
 from uavloc.experiments.config import RunConfig, parse_config
 from uavloc.experiments.store import Store
@@ -199,19 +200,7 @@ def test_dask_cluster_on_loopback_gives_the_local_numbers(tmp_path):
 
 def test_cli_sweep_flags_and_errors(tmp_path, capsys):
     db = tmp_path / "cli.db"
-    args = [
-        "sweep",
-        "--db",
-        str(db),
-        "--planners",
-        "orbit",
-        "--targets",
-        "1",
-        "--seeds",
-        "1",
-        "--workers",
-        "1",
-    ]
+    args = sweep_args(db, workers=1)
     # the paper's N = 15; one cheap planner
     assert main(args) == 0
     out = capsys.readouterr().out
