@@ -4,17 +4,14 @@ The hot paths of uavloc (the relaxed circle's active-set QP, the boundary-arc sw
 update, the exact Chebyshev circle, the batched prediction of the ``exact`` planner, and the
 ML estimate's likelihood) each have two implementations of the same mathematics:
 
-* ``"numpy"`` (the default): the readable numpy and plain-Python code in :mod:`uavloc.region`
-  and :mod:`uavloc.estimation`, the reference the compiled one is tested against;
-* ``"compiled"``: loops compiled by numba (``uavloc.kernels._jit``), cached on disk after the
-  first compilation.
+* ``"compiled"`` (the default): loops compiled by numba (``uavloc.kernels._jit``), cached on
+  disk after the first compilation;
+* ``"numpy"``: the readable numpy and plain-Python code in :mod:`uavloc.region` and
+  :mod:`uavloc.estimation`, the reference the compiled one is tested against.
 
-The numpy path is the default while the compiled one falls short of its speed targets as a
-caller sees them (``BENCHMARKS.md``: a fresh process pays for importing numba and loading the
-kernels) and while every committed result was computed on it: the two agree to rounding, and
-rounding can tip the ``exact`` planner's choice between near-equal candidates, so a mission's
-numbers are reproducible bit for bit only on one path. Long runs in one process (studies,
-learning) gain most from ``UAVLOC_GEOMETRY=compiled``.
+The two agree to rounding, not to the bit, and rounding can tip the ``exact`` planner between
+near-equal candidates: a mission's numbers are reproducible bit for bit on the path they were
+computed on. Every committed result was computed on the compiled path.
 
 The choice is process-wide: the environment variable ``UAVLOC_GEOMETRY`` (``compiled`` or
 ``numpy``, read once, inherited by worker processes), :func:`set_geometry`, or the context
@@ -58,7 +55,7 @@ def geometry() -> str:
     """The process-wide geometry path: ``"compiled"`` or ``"numpy"``."""
     global _chosen
     if _chosen is None:
-        _chosen = check_geometry(os.environ.get(ENV_VAR, "numpy").strip().lower() or "numpy")
+        _chosen = check_geometry(os.environ.get(ENV_VAR, "compiled").strip().lower() or "compiled")
     return _chosen
 
 
