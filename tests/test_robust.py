@@ -14,6 +14,7 @@ from scipy import stats
 
 from uavloc.errors import ConfigError, InputError, ScenarioError
 from uavloc.estimation import ml_estimate
+from uavloc.experiments.config import RunConfig
 from uavloc.experiments.sweep import config_digest
 from uavloc.interfaces.cli import main
 from uavloc.kernels import using_geometry
@@ -398,3 +399,28 @@ def test_tolerate_at_least_k_is_refused_by_the_region_request():
 def test_boundary_arcs_of_tolerant_region_are_not_empty_when_q_is_large():
     r = ConfidenceRegion([[0, 0], [100, 0], [0, 100]], [1, 1, 1], [2, 2, 2], 2)
     assert not boundary_arcs(r).empty  # the union of three disjoint annuli
+
+
+def test_a_tolerance_of_every_interval_is_refused_wherever_a_mission_starts(tmp_path, _run):
+    # q >= K would make the final region the whole plane: refused at the configuration, in the
+    # session (plan --stdio, fly, the environment) and at the CLI, before anything flies.
+    sc = Scenario.paper().replace(num_waypoints=2)  # K = 3 initial + 2
+    words = "so the region would be the whole plane; give tolerate < 5"
+    with pytest.raises(ConfigError, match=re.escape(words)):
+        RunConfig(sc, MissionSettings(tolerate=5))
+    with pytest.raises(ConfigError, match=re.escape(words)):
+        OnlinePlanner(sc, make_planner("orbit"), settings=MissionSettings(tolerate=7))
+    RunConfig(sc, MissionSettings(tolerate=4))  # K - 1 is allowed
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[scenario]\nnum_waypoints = 2\n[mission]\ntolerate = 5\n")
+    res = _run(["reproduce", "--config", str(cfg), "--out", str(tmp_path / "r")])
+    assert res.returncode == 2 and words in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "r").exists()
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(
+        '[mission]\ntolerate = 5\n[sweep]\nplanners = ["orbit"]\ntargets = 1\nseeds = 1\n'
+        "[sweep.grid]\nnum_waypoints = [2, 15]\n"
+    )
+    res = _run(["sweep", str(sweep), "--db", str(tmp_path / "s.db")])
+    assert res.returncode == 2 and "{'num_waypoints': 2}" in res.stderr and words in res.stderr
+    assert not (tmp_path / "s.db").exists()

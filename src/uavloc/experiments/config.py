@@ -39,6 +39,9 @@ class RunConfig:
     mission: MissionSettings = field(default_factory=MissionSettings)
     planner_settings: dict[str, dict[str, Any]] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        self.mission.check_scenario(self.scenario)
+
     def planner(self, name: str) -> Planner:
         """Build the planner ``name`` with this configuration's settings for it."""
         return make_planner(name, solver_path=self.mission.solver_path, **self.planner_settings.get(name, {}))

@@ -241,6 +241,10 @@ def grid_scenarios(config: RunConfig, spec: SweepSpec) -> list[Scenario]:
             scenario = base.replace(**changes)
         except (ScenarioError, TypeError) as exc:
             raise ConfigError(f"[sweep.grid] {exc}") from None
+        try:
+            config.mission.check_scenario(scenario)
+        except ConfigError as exc:
+            raise ConfigError(f"[sweep.grid] {changes}: {exc}") from None
         digest = scenario.digest()
         if digest in seen:  # e.g. 5 and 5.0: different values, one scenario
             raise ConfigError(f"[sweep.grid] {changes} and {seen[digest]} are the same scenario")

@@ -115,6 +115,7 @@ class OnlinePlanner:
         self.planner = planner
         self.origin = origin
         self.settings = settings if settings is not None else FIELD_SETTINGS
+        self.settings.check_scenario(scenario)
         self.position_tolerance_m = float(position_tolerance_m)
         #: The per-step time limit of the planner, seconds (None: none; ``session.steps``).
         self.planner_time_limit_s = check_time_limit(planner_time_limit_s)

@@ -150,6 +150,20 @@ class MissionSettings:
             return "soft_l1" if self.tolerant else "gaussian"
         return self.ml_loss
 
+    def check_scenario(self, scenario: Scenario) -> None:
+        """Raise a one-line :class:`ConfigError` if the settings make no sense for ``scenario``.
+
+        ``tolerate = q`` with ``q`` at least the mission's ``K`` intervals would make the final
+        region the whole plane (every point lies in at least ``K - q <= 0`` annuli).
+        """
+        k = scenario.num_annuli
+        if self.tolerate is not None and self.tolerate >= k:
+            raise ConfigError(
+                f"[mission] tolerate = {self.tolerate} with the mission's {k} intervals: every point lies in "
+                f"at least {k} - {self.tolerate} <= 0 of them, so the region would be the whole plane; "
+                f"give tolerate < {k}"
+            )
+
     def misses_for(self, scenario: Scenario, count: int) -> int:
         """``q`` for a region of ``count`` annuli: 0 unless tolerant, and below ``count``.
 
