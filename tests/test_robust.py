@@ -10,6 +10,8 @@ import re
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy import stats
 
 from uavloc.errors import ConfigError, InputError, ScenarioError
@@ -424,3 +426,55 @@ def test_a_tolerance_of_every_interval_is_refused_wherever_a_mission_starts(tmp_
     res = _run(["sweep", str(sweep), "--db", str(tmp_path / "s.db")])
     assert res.returncode == 2 and "{'num_waypoints': 2}" in res.stderr and words in res.stderr
     assert not (tmp_path / "s.db").exists()
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    h=st.floats(30.0, 200.0),
+    m=st.integers(5, 60),
+    px=st.floats(-300.0, 1300.0),
+    py=st.floats(-300.0, 1300.0),
+    seed=st.integers(0, 2**31),
+)
+def test_the_robust_residuals_jacobian_is_their_derivative(h, m, px, py, seed):
+    # The analytic Jacobian the robust estimate hands to least_squares, against central
+    # differences: step 1e-3 m gives a truncation error ~1e-6 of the second derivative's scale, far
+    # below the 1e-5 relative tolerance, and rounding ~1e-13 / 1e-3.
+    from uavloc.estimation import RangeStats, _standard_residuals, _standard_residuals_jacobian
+
+    sc = Scenario.paper().replace(altitude_m=h)
+    rng = np.random.default_rng(seed)
+    k = 9
+    waypoints = rng.uniform(0.0, 1000.0, (k, 2))
+    means = np.hypot(np.hypot(*(waypoints - [500.0, 400.0]).T), h) + rng.normal(0.0, 5.0, k)
+    stats_ = RangeStats(waypoints, means, np.ones(k), np.full(k, m))
+    p = np.array([px, py])
+    jac = _standard_residuals_jacobian(p, stats_, sc)
+    step = 1e-3
+    for axis in range(2):
+        e = np.zeros(2)
+        e[axis] = step
+        ahead, behind = _standard_residuals(p + e, stats_, sc), _standard_residuals(p - e, stats_, sc)
+        numeric = (ahead - behind) / (2 * step)
+        assert np.allclose(jac[:, axis], numeric, rtol=1e-5, atol=1e-9 * np.abs(jac).max())
+
+
+def test_the_robust_estimate_is_a_stationary_point_of_its_cost():
+    # KKT at an interior optimum: the gradient of sum rho((r / c)^2) vanishes, computed here with
+    # scipy's own rho'(z) = 1 / sqrt(1 + z) for soft_l1, independent of least_squares's internals.
+    from uavloc.estimation import ROBUST_SCALE, RangeStats, _standard_residuals, _standard_residuals_jacobian
+
+    sc = Scenario.paper().replace(altitude_m=80.0)
+    rng = np.random.default_rng(11)
+    target = np.array([620.0, 410.0])
+    ang = np.linspace(0, 2 * np.pi, 12, endpoint=False)
+    w = target + 90.0 * np.c_[np.cos(ang), np.sin(ang)]
+    samples = [sample_ranges(rng, u, target, sc) + (25.0 if i in (2, 7) else 0.0) for i, u in enumerate(w)]
+    stats_ = RangeStats(w, np.array([x.mean() for x in samples]), np.array([x.std(ddof=1) for x in samples]),
+                        np.array([len(x) for x in samples]))  # fmt: skip
+    est = ml_estimate(stats_, sc, loss="soft_l1")
+    r = _standard_residuals(est, stats_, sc)
+    grad = (r / np.sqrt(1.0 + (r / ROBUST_SCALE) ** 2)) @ _standard_residuals_jacobian(est, stats_, sc)
+    scale = np.abs(r) @ np.abs(_standard_residuals_jacobian(est, stats_, sc))
+    assert np.all(np.abs(grad) <= 1e-6 * scale)
+    assert np.hypot(*(est - target)) < 1.0

@@ -220,6 +220,18 @@ def _standard_residuals(points_m: ArrayLike, stats: RangeStats, scenario: Scenar
     return (stats.mean_m - np.sqrt(d2)) * np.sqrt(stats.count) / (scenario.eta_per_m * d2)
 
 
+def _standard_residuals_jacobian(point_m: FloatArray, stats: RangeStats, scenario: Scenario) -> FloatArray:
+    """The Jacobian of :func:`_standard_residuals` at one point, shape ``(K, 2)``.
+
+    With ``s = d_k(p)``, ``s^2 = h^2 + |p - u_k|^2`` and ``r_k = (d_bar_k - s) sqrt(M_k) / (eta s^2)``,
+    ``dr_k/dp = sqrt(M_k) (s - 2 d_bar_k) (p - u_k) / (eta s^4)``.
+    """
+    diff = np.asarray(point_m, dtype=float) - stats.waypoints_m
+    d2 = scenario.altitude_m**2 + diff[:, 0] ** 2 + diff[:, 1] ** 2
+    scale = np.sqrt(stats.count) * (np.sqrt(d2) - 2.0 * stats.mean_m) / (scenario.eta_per_m * d2 * d2)
+    return scale[:, None] * diff
+
+
 def _robust_rho(z: FloatArray, loss: str) -> FloatArray:
     """Scipy's ``rho(z)`` of ``least_squares`` for ``z = (r / scale)^2``."""
     if loss == "soft_l1":
@@ -253,6 +265,7 @@ def robust_estimate(
         res = least_squares(
             lambda p: _standard_residuals(p, stats, scenario),
             np.clip(x0, lo, hi),
+            jac=lambda p: _standard_residuals_jacobian(p, stats, scenario),
             loss=loss,
             f_scale=ROBUST_SCALE,
             bounds=(lo, hi),
