@@ -6,6 +6,7 @@ import subprocess
 
 import geojson
 import pytest
+import tomli_w
 
 from flight_support import (
     HOME,
@@ -114,3 +115,35 @@ def test_takeoff_and_land_only_when_asked(tmp_path, capsys):
         assert f"command : {command}," in dump
     before = mavlogdump(tmp_path / "a.tlog", "COMMAND_LONG")
     assert "command : 400," not in before and "command : 22," not in before  # never armed unasked
+
+
+@pytest.mark.slow
+def test_a_mission_with_a_stop_at_radius_ends_at_the_first_certified_waypoint(tmp_path, capsys):
+    # stop_at_radius_m: the flight ends at the first measurement whose certified exact radius is
+    # at most e, not at num_waypoints; the journal replayed gives the same stop.
+    journal = tmp_path / "flight.jsonl"
+    path = tmp_path / "fly.toml"
+    path.write_text(
+        tomli_w.dumps(
+            {
+                "scenario": {"num_waypoints": 15},
+                "mission": {"stop_at_radius_m": 3.0},
+                "fly": {"link_timeout_s": 6.0},
+            }
+        )
+    )
+    with vehicle(SCALE) as url:
+        out = answer(run(fly_args(url, journal, path, SCALE, "--seed", "3"), capsys))
+    assert out["stop"] == "reached" and out["exact"]["radius"] <= 3.0
+    assert 3 < out["measurements"] < 18 == 3 + 15
+    assert any("stop_at_radius_m = 3 m" in e for e in out["events"])
+    contents = read_journal(journal)
+    replayed = OnlinePlanner.replay(contents.header, contents.events)
+    assert replayed.stop_reason == "reached"
+    by_count = {}  # measurements -> the certified radius after them, replaying ever longer prefixes
+    for n in range(1, len(contents.events) + 1):
+        partial = OnlinePlanner.replay(contents.header, contents.events[:n])
+        if len(partial.measurements) >= 3:
+            by_count[len(partial.measurements)] = partial.estimate().exact.radius_m
+    assert max(by_count) == out["measurements"] and by_count[out["measurements"]] <= 3.0
+    assert all(r > 3.0 for count, r in by_count.items() if count < out["measurements"])

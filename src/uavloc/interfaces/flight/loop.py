@@ -318,6 +318,13 @@ class Flight:
                 # the same waypoint again from the same streams, so it need not be on disk first.
                 target = self._clip(proposal.waypoint_m, planned=True)
             self.steps.append(self._visit(k, target, proposal))
+            if k >= n_init - 1 and session.stop_reason == "reached":
+                self._event(
+                    f"the certified exact radius is at most stop_at_radius_m = "
+                    f"{session.settings.stop_at_radius_m:g} m after {len(session.measurements)} "
+                    "measurements: the mission ends here"
+                )
+                break
 
     def _clip(self, point_m: FloatArray, planned: bool) -> FloatArray:
         """The commanded point: in the area, and for a planned one in the step set of the last measurement."""

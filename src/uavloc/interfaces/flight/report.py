@@ -77,6 +77,7 @@ def flight_answer(
         "coverage": e.coverage,
         "misses_tolerated": e.misses_tolerated,
         "empty": e.empty,
+        "stop": session.stop_reason,
         "events": list(events),
         "latency_ms": {
             "own_median": _median(own),
