@@ -14,7 +14,9 @@ from uavloc.experiments.robustness import (
     cell_rows,
     read_csv,
     render_markdown,
+    restoring_option,
 )
+from uavloc.experiments.robustness import main as robustness_main
 from uavloc.experiments.sweep import Episode, run_episode
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,3 +58,34 @@ def test_two_episodes_fly_again_as_committed(which):
     stored = float(e["R_exact"])
     assert (math.isnan(radius) and math.isnan(stored)) or radius == stored
     assert result.final["final_err"] == float(e["err"])
+
+
+def _row(option, coverage, low, high, stated, holds, radius):
+    values = (option, coverage, low, high, stated, int(holds), radius)
+    names = ("option", "coverage", "ci_low", "ci_high", "stated", "assumption_holds", "median_R_exact")
+    return {name: str(value) for name, value in zip(names, values, strict=True)}
+
+
+def test_the_restoring_option_is_the_smallest_radius_whose_statement_holds_and_reaches_the_papers():
+    group = [
+        _row("paper", 0.2, 0.1, 0.3, 0.835, False, 1.0),
+        _row("tolerate 3", 0.99, 0.97, 1.0, 0.999, False, 2.0),  # its assumptions fail: not claimed
+        _row("bound = rate", 0.80, 0.74, 0.85, 0.90, True, 3.0),  # refuted: below its own statement
+        _row("bound = 2 rate", 0.95, 0.91, 0.97, 0.86, True, 5.0),
+        _row("median", 0.90, 0.85, 0.93, 0.835, True, 4.0),  # the smallest radius that qualifies
+        _row("tolerate 1", 0.70, 0.60, 0.80, 0.60, True, 1.5),  # holds, but below the paper's 0.835
+    ]
+    assert restoring_option(group)["option"] == "median"
+    assert restoring_option([r for r in group if r["option"] != "median"])["option"] == "bound = 2 rate"
+    assert restoring_option(group[:1]) is None and restoring_option(group[1:]) is None
+
+
+def test_render_refuses_to_overwrite_without_force(tmp_path, capsys):
+    (tmp_path / "ROBUSTNESS.md").write_text("earlier\n")
+    assert robustness_main(["render", "--db", str(tmp_path / "none.db"), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "exists; pass --force" in err[0]
+    assert (tmp_path / "ROBUSTNESS.md").read_text() == "earlier\n"
+    assert robustness_main(["run", "--planners", "lawnmower", "--db", str(tmp_path / "x.db")]) == 2
+    assert "'lawnmower' is not one of the study's" in capsys.readouterr().err
+    assert not (tmp_path / "x.db").exists()
