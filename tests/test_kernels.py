@@ -78,6 +78,17 @@ def fresh(region: ConfidenceRegion) -> ConfidenceRegion:
     return ConfidenceRegion(region.centers_m, region.inner_m, region.outer_m, region.max_misses)
 
 
+def _fields(arcs, keep):
+    return (arcs.centers_m[keep], arcs.radii_m[keep], arcs.outer[keep], arcs.annulus[keep], arcs.endpoints_m[keep])
+
+
+def _in_region(region: ConfidenceRegion, points: np.ndarray, tol: float) -> bool:
+    """Whether every point lies in the region to ``tol``: at most ``max_misses`` annuli missed."""
+    d = np.hypot(*(points[:, None, :] - region.centers_m[None, :, :]).transpose(2, 0, 1))
+    missed = (d < region.inner_m - tol) | (d > region.outer_m + tol)
+    return bool(np.all(missed.sum(axis=1) <= region.max_misses))
+
+
 def assert_same_arcs(region: ConfidenceRegion) -> None:
     a, b = boundary_arcs(fresh(region), geometry="compiled"), boundary_arcs(fresh(region), geometry="numpy")
     tol = TOL_REL * region.length_scale_m
@@ -88,13 +99,27 @@ def assert_same_arcs(region: ConfidenceRegion) -> None:
         pa, pb = a.endpoints_m.reshape(-1, 2), b.endpoints_m.reshape(-1, 2)
         assert np.max(np.hypot(*(pa[:, None, :] - pb[None, :, :]).T)) <= tol
         return
-    assert a.count == b.count
-    np.testing.assert_allclose(a.centers_m, b.centers_m, rtol=0, atol=tol)
-    np.testing.assert_allclose(a.radii_m, b.radii_m, rtol=0, atol=tol)
-    np.testing.assert_array_equal(a.outer, b.outer)
-    np.testing.assert_array_equal(a.annulus, b.annulus)
+    # Where a circle only touches the region, rounding (numpy's and LLVM's sin, cos and hypot
+    # differ by ulps) decides whether the tangency is kept as a zero-length arc: such an arc is a
+    # point of the region either way, so one that only one path reports must lie in the region.
+    # Every arc of positive length is the same on both paths.
+    long_a, long_b = a.span_rad * a.radii_m > tol, b.span_rad * b.radii_m > tol
+    if a.count != b.count:
+        for arcs, long in ((a, long_a), (b, long_b)):
+            assert _in_region(region, arcs.endpoints_m[~long].reshape(-1, 2), tol)
+        a_fields, b_fields = _fields(a, long_a), _fields(b, long_b)
+    else:
+        everything = np.ones(a.count, dtype=bool)
+        a_fields, b_fields = _fields(a, everything), _fields(b, everything)
+    centers_a, radii_a, outer_a, annulus_a, ends_a = a_fields
+    centers_b, radii_b, outer_b, annulus_b, ends_b = b_fields
+    assert len(radii_a) == len(radii_b)
+    np.testing.assert_allclose(centers_a, centers_b, rtol=0, atol=tol)
+    np.testing.assert_allclose(radii_a, radii_b, rtol=0, atol=tol)
+    np.testing.assert_array_equal(outer_a, outer_b)
+    np.testing.assert_array_equal(annulus_a, annulus_b)
     # angles: the arc endpoints, compared as points (an angle near 0 may come out near 2 pi)
-    np.testing.assert_allclose(a.endpoints_m, b.endpoints_m, rtol=0, atol=tol)
+    np.testing.assert_allclose(ends_a, ends_b, rtol=0, atol=tol)
 
 
 def assert_same_circle(region: ConfidenceRegion) -> None:
