@@ -25,7 +25,21 @@ _REL_TOL = 1e-14
 
 @njit
 def _inside(cx, cy, cr, px, py, tol):
-    return hypot(px - cx, py - cy) <= cr + tol
+    """``hypot(p - c) <= cr + tol`` with Python's correctly rounded hypot, decided cheaply when clear.
+
+    The squared distance in plain arithmetic is within a few units in the last place of the exact
+    one, so outside a relative band of 1e-12 about the limit it decides as the correctly rounded
+    length does (rounding is monotone and the limit is a float); only inside the band, or for
+    inf and NaN, the exact length is computed.
+    """
+    dx, dy = px - cx, py - cy
+    lim = cr + tol
+    d2, l2 = dx * dx + dy * dy, lim * lim
+    if d2 < l2 * (1.0 - 1e-12) and l2 > 1e-280:
+        return True
+    if d2 > l2 * (1.0 + 1e-12) and l2 > 1e-280:
+        return False
+    return hypot(dx, dy) <= lim
 
 
 @njit

@@ -81,6 +81,12 @@ def _pairwise(a, lo, n):
 
 
 @njit
+def array_sum(a, n):
+    """``np.sum`` of a 1-D array ``a[:n]``, bit for bit: the pairwise sum from its first term."""
+    return _pairwise(a, 0, n)
+
+
+@njit
 def numpy_sum(a, n):
     """``np.sum`` of ``a[:n]`` along a contiguous axis, bit for bit: ``a[0]`` plus the rest, pairwise."""
     if n == 0:

@@ -42,10 +42,9 @@ from numpy.typing import ArrayLike
 
 from uavloc.arrays import FloatArray
 from uavloc.planners.base import Observation, Plan, Planner
-from uavloc.planners.stepset import project_to_step_set, toward
-from uavloc.region import Arcs, area_m2, chebyshev_circle, farthest_point, project, support_point
-from uavloc.region.arcs import add_annulus
-from uavloc.region.prediction import exact_predictions, intersect_many
+from uavloc.planners.stepset import project_many, toward
+from uavloc.region import Arcs, farthest_point, project, support_point
+from uavloc.region.prediction import exact_predictions, intersect_many, tolerant_predictions
 from uavloc.scenario import Scenario
 from uavloc.sensing import best_ground_distance_m, expected_annulus_m
 from uavloc.validation import Rule, setting, validate
@@ -175,12 +174,9 @@ class ExactPlanner(Planner[ExactSettings]):
         st = self.settings
         angles = 2.0 * math.pi * np.arange(st.bearings) / st.bearings
         unit = np.stack([np.cos(angles), np.sin(angles)], axis=1)
-        out = [previous.copy()]
-        for factor in st.ring_factors:
-            for point in center + factor * self._ring_m * unit:
-                out.append(project_to_step_set(point, previous, sc))
-        for point in previous + sc.step_m * unit:
-            out.append(project_to_step_set(point, previous, sc))
+        points = [center + factor * self._ring_m * unit for factor in st.ring_factors]
+        points.append(previous + sc.step_m * unit)
+        out = [previous.copy(), *project_many(np.vstack(points), previous, sc)]
         unique: dict[tuple[float, float], FloatArray] = {}
         for u in out:  # projections of unreachable points can coincide
             unique.setdefault((round(float(u[0]), 6), round(float(u[1]), 6)), u)
@@ -266,20 +262,23 @@ class ExactPlanner(Planner[ExactSettings]):
         sc: Scenario,
         goal: tuple[float, float] | None = None,
     ) -> FloatArray:
-        per = []
-        for p, offset in self._cases(hypotheses, sc):
-            inner, outer = expected_annulus_m(np.hypot(*(candidates - p).T), sc, offset)
-            if arcs.region.max_misses == 0 and arcs.count and float(np.min(arcs.radii_m)) > 0.0:
-                predicted = exact_predictions(arcs, candidates, inner, outer)
-                radius, area = predicted.radius_m, predicted.area_m2
-            else:  # regions exact_predictions does not take: one update and circle each
-                radius, area = np.zeros(len(candidates)), np.zeros(len(candidates))
-                for c, (u, i, o) in enumerate(zip(candidates, inner, outer, strict=True)):
-                    region = add_annulus(arcs, u, float(i), float(o))
-                    circle = chebyshev_circle(region)
-                    radius[c] = 0.0 if circle is None else circle.radius_m
-                    area[c] = area_m2(region)
-            per.append(_per_case(radius, area, self.settings.area_weight, goal))
+        cases = self._cases(hypotheses, sc)
+        annuli = [expected_annulus_m(np.hypot(*(candidates - p).T), sc, offset) for p, offset in cases]
+        count = len(candidates)
+        if arcs.region.max_misses == 0 and arcs.count and float(np.min(arcs.radii_m)) > 0.0:
+            predicted = [exact_predictions(arcs, candidates, inner, outer) for inner, outer in annuli]
+            radii = [p.radius_m for p in predicted]
+            areas = [p.area_m2 for p in predicted]
+        else:  # tolerant or degenerate regions: every case's regions in one call
+            batch = tolerant_predictions(
+                arcs,
+                np.tile(candidates, (len(cases), 1)),
+                np.concatenate([inner for inner, _ in annuli]),
+                np.concatenate([outer for _, outer in annuli]),
+            )
+            radii = [batch.radius_m[i * count : (i + 1) * count] for i in range(len(cases))]
+            areas = [batch.area_m2[i * count : (i + 1) * count] for i in range(len(cases))]
+        per = [_per_case(r, a, self.settings.area_weight, goal) for r, a in zip(radii, areas, strict=True)]
         return self._combine(np.array(per), len(hypotheses))
 
 

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from uavloc.arrays import BoolArray, FloatArray
+from uavloc.kernels import GeometryPath, compiled
 from uavloc.scenario import Scenario
 
 #: Slack allowed on the step bound and the area when checking a waypoint, metres.
@@ -83,6 +84,24 @@ def project_to_step_set(point_m: ArrayLike, previous_m: ArrayLike, scenario: Sce
     best = np.clip(best, lo, hi)
     dist = float(np.hypot(*(best - c)))
     return best if dist <= r else c + (best - c) * (r / dist)
+
+
+def project_many(
+    points_m: ArrayLike, previous_m: ArrayLike, scenario: Scenario, *, geometry: GeometryPath | None = None
+) -> FloatArray:
+    """:func:`project_to_step_set` of every row of ``points_m``, shape (n, 2).
+
+    ``geometry`` chooses the compiled twin (:mod:`uavloc.kernels.stepset`, the same operations in
+    the same order) or the loop over :func:`project_to_step_set`.
+    """
+    pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
+    c = np.asarray(previous_m, dtype=float).reshape(2)
+    if compiled(geometry):
+        from uavloc.kernels import stepset as kernel
+
+        lx, ly = (float(v) for v in scenario.area_m)
+        return kernel.project_many(pts, float(c[0]), float(c[1]), float(scenario.step_m), lx, ly)
+    return np.array([project_to_step_set(p, c, scenario) for p in pts]).reshape(-1, 2)
 
 
 def toward(target_m: ArrayLike, previous_m: ArrayLike, scenario: Scenario) -> FloatArray:

@@ -220,6 +220,46 @@ def exact_predictions(
     return Predicted(radius, area)
 
 
+def tolerant_predictions(
+    arcs: Arcs,
+    centers_m: FloatArray,
+    inner_m: FloatArray,
+    outer_m: FloatArray,
+    *,
+    geometry: GeometryPath | None = None,
+) -> Predicted:
+    """Exact Chebyshev radius and area of the region with each annulus ``A_c`` added, for any rule.
+
+    The region with one more annulus, for the regions :func:`exact_predictions` does not take: a
+    region that tolerates ``q > 0`` misses (the points missing at most ``q`` of the ``K + 1``
+    annuli), and the degenerate ones (no arcs, an arc of radius 0). Each is built by
+    :func:`~uavloc.region.arcs.add_annulus` (which sweeps a tolerant region from scratch), its
+    exact circle and its area taken (0 and 0 for an empty region, inf and inf for an unbounded
+    one). The compiled path does the tolerant regions with arcs in one kernel
+    (:mod:`uavloc.kernels.tolerant`), with the same operations in the same order, so both paths'
+    answers are the reference's to the bit there; the numpy path, and the compiled path on the
+    degenerate regions, call the three functions per annulus.
+    """
+    u = np.asarray(centers_m, dtype=float).reshape(-1, 2)
+    inner = np.asarray(inner_m, dtype=float).reshape(-1)
+    outer = np.asarray(outer_m, dtype=float).reshape(-1)
+    region = arcs.region
+    if compiled(geometry) and region.max_misses > 0 and arcs.count > 0:
+        from uavloc.kernels import tolerant as kernel
+
+        radius, area = kernel.tolerant_predictions(
+            region.centers_m, region.inner_m, region.outer_m, np.int64(region.max_misses), u, inner, outer
+        )
+        return Predicted(radius, area)
+    radius, area = np.zeros(len(u)), np.zeros(len(u))
+    for c, (center, i, o) in enumerate(zip(u, inner, outer, strict=True)):
+        predicted = add_annulus(arcs, center, float(i), float(o), geometry=geometry)
+        circle = chebyshev_circle(predicted, geometry=geometry)
+        radius[c] = 0.0 if circle is None else circle.radius_m
+        area[c] = area_m2(predicted)
+    return Predicted(radius, area)
+
+
 def _enclosing_radii(x: FloatArray, y: FloatArray, owner: IntArray, count: int, scale: float) -> FloatArray:
     """Radius of the minimum circle enclosing each candidate's points (0 for a candidate with none).
 
