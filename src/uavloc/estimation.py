@@ -22,6 +22,7 @@ error is ``tr(F^-1)`` (m^2).
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -143,8 +144,17 @@ def ml_estimate(
     if loss != "gaussian":
         return robust_estimate(stats, scenario, loss, grid_step_m, starts)
     lx, ly = scenario.area_m
-    grid = np.vstack([_area_grid(lx, ly, grid_step_m), _range_crossings(stats, scenario)])
-    values = negative_log_likelihood(grid, stats, scenario, geometry=geometry)
+    area, crossings = _area_grid(lx, ly, grid_step_m), _range_crossings(stats, scenario)
+    grid = np.vstack([area, crossings])
+    if compiled(geometry):  # the area grid's terms of earlier waypoints are kept (_AreaTerms)
+        values = np.concatenate(
+            [
+                _area_values(area, (lx, ly, grid_step_m), stats, scenario),
+                negative_log_likelihood(crossings, stats, scenario),
+            ]
+        )
+    else:
+        values = negative_log_likelihood(grid, stats, scenario, geometry=geometry)
     chosen = _best_apart(grid, values, starts, grid_step_m)
     margin = 0.5 * max(lx, ly)  # the target may lie just outside the area; do not clip the refinement
     lo, hi = np.array([-margin, -margin]), np.array([lx + margin, ly + margin])
@@ -181,6 +191,57 @@ def ml_estimate(
     else:
         refined, refined_val = _newton(np.array(chosen), stats, scenario, lo, hi, 4.0 * grid_step_m)
     return refined[int(np.argmin(refined_val))].copy()
+
+
+class _AreaTerms(threading.local):
+    """The likelihood's terms on the area grid, kept between the calls of one mission (per thread).
+
+    A mission calls :func:`ml_estimate` at every waypoint with one more waypoint, on the same
+    grid: the terms of the earlier waypoints there are the same numbers, so they are kept and only
+    the new ones computed (the sums are redone in the reference's order: the values are the same
+    bits). The statistics they were computed from are kept too, and checked exactly.
+    """
+
+    key: tuple[float, ...] | None = None
+    data: tuple[FloatArray, ...] = ()
+    terms: FloatArray = np.zeros((0, 0))
+    k: int = 0
+
+
+_AREA_TERMS = _AreaTerms()
+
+#: Largest area-grid terms kept (points x waypoints): 32 MB.
+_MAX_AREA_TERMS = 4_000_000
+
+
+def _area_values(
+    area: FloatArray, area_key: tuple[float, float, float], stats: RangeStats, scenario: Scenario
+) -> FloatArray:
+    """:func:`negative_log_likelihood` on the area grid (compiled), from the kept terms (_AreaTerms)."""
+    from uavloc.kernels import likelihood as kernel
+
+    data = _kernel_data(stats)
+    k, h, eta = len(stats), scenario.altitude_m, scenario.eta_per_m
+    if len(area) * k > _MAX_AREA_TERMS:
+        return negative_log_likelihood(area, stats, scenario, geometry="compiled")
+    kept = _AREA_TERMS
+    key = (*area_key, h, eta)
+    same = (
+        kept.key == key
+        and kept.k <= k
+        and all(np.array_equal(old, new[: kept.k]) for old, new in zip(kept.data, data, strict=True))
+    )
+    if not same or kept.terms.shape[1] < k:
+        terms = np.empty((len(area), max(2 * k, 8)))
+        first = kept.k if same else 0
+        if first:
+            terms[:, :first] = kept.terms[:, :first]
+        kept.terms = terms
+    else:
+        first = kept.k
+    kernel.fill_terms(area, *data, h, eta, kept.terms, first)
+    kept.key, kept.data, kept.k = key, tuple(a.copy() for a in data), k
+    return kernel.sum_terms(kept.terms, data[1], eta)  # each row's first k terms
 
 
 def _kernel_data(stats: RangeStats) -> tuple[FloatArray, IntArray, FloatArray, FloatArray]:

@@ -128,6 +128,37 @@ def negative_log_likelihood(points, u, count, mean, std, h, eta):
 
 
 @njit
+def fill_terms(points, u, count, mean, std, h, eta, terms, first):
+    """Columns ``first..K-1`` of ``terms[p, j]``: the term of waypoint ``j`` at point ``p``.
+
+    The terms of :func:`negative_log_likelihood`, written where a caller keeps them: a mission's
+    grid points are the same at every waypoint, so only the new waypoints' terms are computed.
+    """
+    k = u.shape[0]
+    h2 = h * h
+    for p in range(points.shape[0]):
+        for j in range(first, k):
+            dx, dy = points[p, 0] - u[j, 0], points[p, 1] - u[j, 1]
+            d2 = h2 + dx * dx + dy * dy
+            spread = (count[j] - 1) * (std[j] * std[j]) + count[j] * (mean[j] - math.sqrt(d2)) ** 2
+            terms[p, j] = spread / (2.0 * eta * eta * d2 * d2) + count[j] * math.log(d2)
+
+
+@njit
+def sum_terms(terms, count, eta):
+    """``L(p)`` from the terms of every waypoint: :func:`negative_log_likelihood`'s sums."""
+    k = count.shape[0]
+    m_total = 0
+    for j in range(k):
+        m_total += count[j]
+    const = float(m_total) * math.log(eta)
+    out = np.empty(terms.shape[0])
+    for p in range(terms.shape[0]):
+        out[p] = numpy_sum(terms[p], k) + const
+    return out
+
+
+@njit
 def newton(x0, u, count, mean, std, h, eta, lo, hi, max_step, max_iter):
     """The reference's ``_newton``, one start at a time (they are independent): ``(x, value)``."""
     k = u.shape[0]

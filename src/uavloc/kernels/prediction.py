@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from uavloc.kernels._jit import njit
-from uavloc.kernels._sorting import argsort_stable, sort_values
+from uavloc.kernels._sorting import argsort_stable
 from uavloc.kernels.arcs import TWO_PI, add_annulus, boundary_arcs, mod_two_pi
 from uavloc.kernels.enclosing import chebyshev, minimum_enclosing_circle
 
@@ -55,8 +55,27 @@ def _in_region(px, py, centers, inner, outer, tol):
 
 
 @njit
-def _enclosing_radius(pts, n, scale):
-    """Radius of the smallest circle enclosing ``pts[:n]``: the two-point test, else Welzl."""
+def _sort_in_place(values, n):
+    """Sort ``values[:n]`` ascending in place (a few finite values: insertion sort, no allocation).
+
+    Sorted values are the same array whatever the algorithm (equal floats are equal bits here:
+    the angles are finite and never -0), so this matches the stable sorts of the reference.
+    """
+    for i in range(1, n):
+        cur = values[i]
+        j = i - 1
+        while j >= 0 and values[j] > cur:
+            values[j + 1] = values[j]
+            j -= 1
+        values[j + 1] = cur
+
+
+@njit
+def _enclosing_radius(pts, n, scale, loc):
+    """Radius of the smallest circle enclosing ``pts[:n]``: the two-point test, else Welzl.
+
+    ``loc`` is a buffer of at least ``n`` rows for the points in local coordinates.
+    """
     if n == 0:
         return 0.0
     lo_x, lo_y, hi_x, hi_y = np.inf, np.inf, -np.inf, -np.inf
@@ -64,7 +83,6 @@ def _enclosing_radius(pts, n, scale):
         lo_x, hi_x = min(lo_x, pts[m, 0]), max(hi_x, pts[m, 0])
         lo_y, hi_y = min(lo_y, pts[m, 1]), max(hi_y, pts[m, 1])
     mid_x, mid_y = 0.5 * (lo_x + hi_x), 0.5 * (lo_y + hi_y)
-    loc = np.empty((n, 2))
     for m in range(n):
         loc[m, 0], loc[m, 1] = pts[m, 0] - mid_x, pts[m, 1] - mid_y
     a, best = 0, -1.0
@@ -111,87 +129,98 @@ def intersect_many(
     outer,
     tol,
     scale,
+    period,
 ):
-    """Radius and area of ``S ∩ A_c`` for every candidate (``cen`` and ``uc`` about the origin)."""
+    """Radius and area of ``S ∩ A_c`` for every candidate (``cen`` and ``uc`` about the origin).
+
+    Rows ``c`` and ``c + period`` of ``uc`` are the same centre (the planner predicts each
+    candidate for several hypotheses): the distances and bearings from a centre to the arcs'
+    centres are computed once for all its rows.
+    """
     n_arc, n_cand = rad.shape[0], uc.shape[0]
     radius = np.zeros(n_cand)
     area = np.zeros(n_cand)
     pts = np.empty((4 * (9 * n_arc + 2), 2))
+    loc = np.empty_like(pts)
     bounds = np.empty(6)
     cuts = np.empty(2 * n_arc)
-    for c in range(n_cand):
-        ux, uy, ri, ro = uc[c, 0], uc[c, 1], inner[c], outer[c]
-        use_inner = ri > tol
-        lower = ri - tol if use_inner else -np.inf
-        n_pts = 0
-        total = 0.0
-        # 1. the region's arcs, cut where they cross the candidate's circles, kept inside its annulus
+    dists, phis = np.empty(n_arc), np.empty(n_arc)
+    for first in range(period):  # each centre's rows together: its distances and bearings once
         for a in range(n_arc):
-            dx, dy = cen[a, 0] - ux, cen[a, 1] - uy
-            dist = math.hypot(dx, dy)
-            phi = math.atan2(dy, dx)
-            nb = 1
-            bounds[0] = 0.0
+            dx, dy = cen[a, 0] - uc[first, 0], cen[a, 1] - uc[first, 1]
+            dists[a], phis[a] = math.hypot(dx, dy), math.atan2(dy, dx)
+        for c in range(first, n_cand, period):
+            ux, uy, ri, ro = uc[c, 0], uc[c, 1], inner[c], outer[c]
+            use_inner = ri > tol
+            lower = ri - tol if use_inner else -np.inf
+            n_pts = 0
+            total = 0.0
+            # 1. the region's arcs, cut where they cross the candidate's circles, kept inside its annulus
+            for a in range(n_arc):
+                dist, phi = dists[a], phis[a]
+                nb = 1
+                bounds[0] = 0.0
+                for q in range(2 if use_inner else 1):
+                    r_c = ro if q == 0 else ri
+                    kappa = (r_c * r_c - dist * dist - rad[a] * rad[a]) / (2.0 * rad[a] * dist)
+                    if abs(kappa) <= 1.0 and dist > tol:
+                        beta = math.acos(kappa)
+                        for cut in (phi + beta, phi - beta):
+                            rel = mod_two_pi(cut - start[a])
+                            if rel < span[a]:
+                                bounds[nb] = rel
+                                nb += 1
+                bounds[nb] = span[a]
+                nb += 1
+                _sort_in_place(bounds, nb)
+                b = bounds
+                for p in range(nb - 1):
+                    lo, hi = b[p], b[p + 1]
+                    if not hi > lo:
+                        continue
+                    ang = start[a] + 0.5 * (lo + hi)
+                    px, py = cen[a, 0] + rad[a] * math.cos(ang), cen[a, 1] + rad[a] * math.sin(ang)
+                    d_mid = math.hypot(px - ux, py - uy)
+                    if d_mid <= ro + tol and d_mid >= lower:
+                        t0, t1 = start[a] + lo, start[a] + hi
+                        part = arc_area_term(cen[a, 0], cen[a, 1], rad[a], t0, t1)
+                        total += part if is_outer[a] else -part
+                        n_pts = _samples(pts, n_pts, cen[a, 0], cen[a, 1], rad[a], t0, t1)
+            # 2. the candidate's circles, cut where they cross the arcs, kept inside the region
             for q in range(2 if use_inner else 1):
                 r_c = ro if q == 0 else ri
-                kappa = (r_c * r_c - dist * dist - rad[a] * rad[a]) / (2.0 * rad[a] * dist)
-                if abs(kappa) <= 1.0 and dist > tol:
+                n_cut = 0
+                for a in range(n_arc):
+                    dist = dists[a]
+                    kappa = (rad[a] * rad[a] - dist * dist - r_c * r_c) / (2.0 * r_c * dist)
+                    if not (abs(kappa) <= 1.0 and dist > tol):
+                        continue
                     beta = math.acos(kappa)
-                    for cut in (phi + beta, phi - beta):
-                        rel = mod_two_pi(cut - start[a])
-                        if rel < span[a]:
-                            bounds[nb] = rel
-                            nb += 1
-            bounds[nb] = span[a]
-            nb += 1
-            b = sort_values(bounds, nb)
-            for p in range(nb - 1):
-                lo, hi = b[p], b[p + 1]
-                if not hi > lo:
-                    continue
-                ang = start[a] + 0.5 * (lo + hi)
-                px, py = cen[a, 0] + rad[a] * math.cos(ang), cen[a, 1] + rad[a] * math.sin(ang)
-                d_mid = math.hypot(px - ux, py - uy)
-                if d_mid <= ro + tol and d_mid >= lower:
-                    t0, t1 = start[a] + lo, start[a] + hi
-                    part = arc_area_term(cen[a, 0], cen[a, 1], rad[a], t0, t1)
-                    total += part if is_outer[a] else -part
-                    n_pts = _samples(pts, n_pts, cen[a, 0], cen[a, 1], rad[a], t0, t1)
-        # 2. the candidate's circles, cut where they cross the arcs, kept inside the region
-        for q in range(2 if use_inner else 1):
-            r_c = ro if q == 0 else ri
-            n_cut = 0
-            for a in range(n_arc):
-                dx, dy = cen[a, 0] - ux, cen[a, 1] - uy
-                dist = math.hypot(dx, dy)
-                kappa = (rad[a] * rad[a] - dist * dist - r_c * r_c) / (2.0 * r_c * dist)
-                if not (abs(kappa) <= 1.0 and dist > tol):
-                    continue
-                beta = math.acos(kappa)
-                base = math.atan2(dy, dx) + math.pi  # from the candidate towards the arc's centre
-                for ang in (base + beta, base - beta):
-                    qx, qy = ux + r_c * math.cos(ang), uy + r_c * math.sin(ang)
-                    seen = math.atan2(qy - cen[a, 1], qx - cen[a, 0])
-                    if mod_two_pi(seen - start[a]) <= span[a] + 1e-12:
-                        cuts[n_cut] = mod_two_pi(ang)
-                        n_cut += 1
-            cut = sort_values(cuts, n_cut)
-            for p in range(max(n_cut, 1)):
-                if n_cut == 0:
-                    lo, hi = 0.0, TWO_PI
-                else:
-                    lo = cut[p]
-                    hi = cut[p + 1] if p + 1 < n_cut else cut[0] + TWO_PI
-                if not hi > lo:
-                    continue
-                mid = 0.5 * (lo + hi)
-                mx, my = ux + r_c * math.cos(mid), uy + r_c * math.sin(mid)
-                if _in_region(mx + origin_x, my + origin_y, centers, inner_r, outer_r, tol):
-                    part = arc_area_term(ux, uy, r_c, lo, hi)
-                    total += part if q == 0 else -part
-                    n_pts = _samples(pts, n_pts, ux, uy, r_c, lo, hi)
-        area[c] = max(total, 0.0)
-        radius[c] = _enclosing_radius(pts, n_pts, scale)
+                    base = phis[a] + math.pi  # from the candidate towards the arc's centre
+                    for ang in (base + beta, base - beta):
+                        qx, qy = ux + r_c * math.cos(ang), uy + r_c * math.sin(ang)
+                        seen = math.atan2(qy - cen[a, 1], qx - cen[a, 0])
+                        if mod_two_pi(seen - start[a]) <= span[a] + 1e-12:
+                            cuts[n_cut] = mod_two_pi(ang)
+                            n_cut += 1
+                _sort_in_place(cuts, n_cut)
+                cut = cuts
+                for p in range(max(n_cut, 1)):
+                    if n_cut == 0:
+                        lo, hi = 0.0, TWO_PI
+                    else:
+                        lo = cut[p]
+                        hi = cut[p + 1] if p + 1 < n_cut else cut[0] + TWO_PI
+                    if not hi > lo:
+                        continue
+                    mid = 0.5 * (lo + hi)
+                    mx, my = ux + r_c * math.cos(mid), uy + r_c * math.sin(mid)
+                    if _in_region(mx + origin_x, my + origin_y, centers, inner_r, outer_r, tol):
+                        part = arc_area_term(ux, uy, r_c, lo, hi)
+                        total += part if q == 0 else -part
+                        n_pts = _samples(pts, n_pts, ux, uy, r_c, lo, hi)
+            area[c] = max(total, 0.0)
+            radius[c] = _enclosing_radius(pts, n_pts, scale, loc)
     return radius, area
 
 

@@ -86,6 +86,7 @@ def intersect_many(
             outer,
             tol,
             region.length_scale_m,
+            _period(uc),
         )
         return Predicted(radius, area)
 
@@ -258,6 +259,20 @@ def tolerant_predictions(
         radius[c] = 0.0 if circle is None else circle.radius_m
         area[c] = area_m2(predicted)
     return Predicted(radius, area)
+
+
+def _period(centers: FloatArray) -> int:
+    """The smallest ``p`` with ``centers[c] == centers[c + p]`` for every row (the row count if none).
+
+    The planner stacks its candidates once per case (``np.tile``): each centre then recurs every
+    ``p`` rows, and the kernel computes what depends on the centre alone once for all of them.
+    """
+    n = len(centers)
+    repeats = np.flatnonzero(np.all(centers[1:] == centers[0], axis=1)) + 1
+    for p in repeats.tolist():
+        if n % p == 0 and np.array_equal(centers[p:], centers[:-p]):
+            return int(p)
+    return max(n, 1)
 
 
 def _enclosing_radii(x: FloatArray, y: FloatArray, owner: IntArray, count: int, scale: float) -> FloatArray:
