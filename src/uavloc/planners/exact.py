@@ -44,7 +44,7 @@ from uavloc.arrays import FloatArray
 from uavloc.planners.base import Observation, Plan, Planner
 from uavloc.planners.stepset import project_many, toward
 from uavloc.region import Arcs, farthest_point, project, support_point
-from uavloc.region.prediction import exact_predictions, intersect_many, tolerant_predictions
+from uavloc.region.prediction import Predicted, exact_predictions, intersect_many, tolerant_predictions
 from uavloc.scenario import Scenario
 from uavloc.sensing import best_ground_distance_m, expected_annulus_m
 from uavloc.validation import Rule, setting, validate
@@ -215,14 +215,8 @@ class ExactPlanner(Planner[ExactSettings]):
             return self._exact_scores(arcs, candidates, hypotheses, sc, goal)
         cases = self._cases(hypotheses, sc)
         count = len(candidates)
-        inner, outer = [], []
-        for p, offset in cases:
-            i, o = expected_annulus_m(np.hypot(*(candidates - p).T), sc, offset)
-            inner.append(i)
-            outer.append(o)
-        predicted = intersect_many(
-            arcs, np.tile(candidates, (len(cases), 1)), np.concatenate(inner), np.concatenate(outer)
-        )
+        inner, outer = _annuli(candidates, cases, sc)
+        predicted = intersect_many(arcs, np.tile(candidates, (len(cases), 1)), inner.ravel(), outer.ravel())
         # The area is exact up to rounding, which sqrt magnifies near 0: shave it, to stay a bound.
         scale = region.length_scale_m
         area = np.maximum(predicted.area_m2 - 1e-12 * scale * scale, 0.0)
@@ -263,23 +257,33 @@ class ExactPlanner(Planner[ExactSettings]):
         goal: tuple[float, float] | None = None,
     ) -> FloatArray:
         cases = self._cases(hypotheses, sc)
-        annuli = [expected_annulus_m(np.hypot(*(candidates - p).T), sc, offset) for p, offset in cases]
-        count = len(candidates)
+        inner, outer = _annuli(candidates, cases, sc)
+        count, stacked = len(candidates), np.tile(candidates, (len(cases), 1))
         if arcs.region.max_misses == 0 and arcs.count and float(np.min(arcs.radii_m)) > 0.0:
-            predicted = [exact_predictions(arcs, candidates, inner, outer) for inner, outer in annuli]
-            radii = [p.radius_m for p in predicted]
-            areas = [p.area_m2 for p in predicted]
+            if np.all(np.isfinite(outer)):  # every case in one call (each region is on its own)
+                batch = exact_predictions(arcs, stacked, inner.ravel(), outer.ravel())
+            else:  # as many calls as cases: exact_predictions chooses its path per call
+                parts = [exact_predictions(arcs, candidates, i, o) for i, o in zip(inner, outer, strict=True)]
+                radius = np.concatenate([p.radius_m for p in parts])
+                batch = Predicted(radius, np.concatenate([p.area_m2 for p in parts]))
         else:  # tolerant or degenerate regions: every case's regions in one call
-            batch = tolerant_predictions(
-                arcs,
-                np.tile(candidates, (len(cases), 1)),
-                np.concatenate([inner for inner, _ in annuli]),
-                np.concatenate([outer for _, outer in annuli]),
-            )
-            radii = [batch.radius_m[i * count : (i + 1) * count] for i in range(len(cases))]
-            areas = [batch.area_m2[i * count : (i + 1) * count] for i in range(len(cases))]
+            batch = tolerant_predictions(arcs, stacked, inner.ravel(), outer.ravel())
+        radii = [batch.radius_m[i * count : (i + 1) * count] for i in range(len(cases))]
+        areas = [batch.area_m2[i * count : (i + 1) * count] for i in range(len(cases))]
         per = [_per_case(r, a, self.settings.area_weight, goal) for r, a in zip(radii, areas, strict=True)]
         return self._combine(np.array(per), len(hypotheses))
+
+
+def _annuli(
+    candidates: FloatArray, cases: list[tuple[FloatArray, float]], sc: Scenario
+) -> tuple[FloatArray, FloatArray]:
+    """Inner and outer radii (cases, candidates) of the annuli each case predicts at each candidate.
+
+    One elementwise computation for all cases: the same numbers as one call per case.
+    """
+    dist = np.stack([np.hypot(*(candidates - p).T) for p, _ in cases])
+    offsets = np.array([offset for _, offset in cases])[:, None]
+    return expected_annulus_m(dist, sc, offsets)  # type: ignore[arg-type]
 
 
 def _per_case(
