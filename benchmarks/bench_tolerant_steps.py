@@ -22,10 +22,14 @@ import time
 
 import numpy as np
 
-CELLS = [(s, "NLoS 0.1 / 50 m", f"tolerate {q}") for s in ("table1", "heldout") for q in (1, 2, 3)]
+#: The cells flown: tolerant regions, or (``--paper``) the paper's region without NLoS.
+CELLS = {
+    "tolerant": [(s, "NLoS 0.1 / 50 m", f"tolerate {q}") for s in ("table1", "heldout") for q in (1, 2, 3)],
+    "paper": [(s, "LoS", "paper") for s in ("table1", "heldout")],
+}
 
 
-def fly(targets: int) -> dict[str, list]:
+def fly(targets: int, kind: str) -> dict[str, list]:
     """CPU ms per scored step, wall ms per scored step, and every waypoint flown (in order)."""
     from uavloc.experiments.robustness import Cell
     from uavloc.experiments.store import WAYPOINT_FIELDS
@@ -46,7 +50,7 @@ def fly(targets: int) -> dict[str, list]:
     wall: list[float] = []
     waypoints: list[list[float]] = []
     first = True
-    for scenario, errors, option in CELLS:
+    for scenario, errors, option in CELLS[kind]:
         cell = Cell(scenario, errors, option, "exact")
         spec = SweepSpec(planners=("exact",), targets=targets, seeds=1, seed=1)
         for episode in episodes(cell.config(), spec):
@@ -65,22 +69,25 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--targets", type=int, default=4)
     parser.add_argument("--baseline-src", default=None)
+    parser.add_argument("--paper", action="store_true", help="the paper's region (LoS) instead")
     parser.add_argument("--emit-json", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    kind = "paper" if args.paper else "tolerant"
     if args.emit_json:
-        print(json.dumps(fly(args.targets)))
+        print(json.dumps(fly(args.targets, kind)))
         return
     sys.path.insert(0, os.path.dirname(__file__))
     from _report import machine, write_section
 
     load = os.getloadavg()[0]
-    ours = fly(args.targets)
+    ours = fly(args.targets, kind)
     rows = [("this version", ours)]
     same = ""
     if args.baseline_src:
         env = {**os.environ, "PYTHONPATH": args.baseline_src}
         out = subprocess.run(
-            [sys.executable, __file__, "--targets", str(args.targets), "--emit-json"],
+            [sys.executable, __file__, "--targets", str(args.targets), "--emit-json"]
+            + (["--paper"] if args.paper else []),
             env=env,
             capture_output=True,
             text=True,
@@ -100,14 +107,22 @@ def main() -> None:
         f"{np.median(r['wall']):.1f} |"
         for name, r in rows
     )
-    command = f"python benchmarks/bench_tolerant_steps.py --targets {args.targets}" + (
-        " --baseline-src DIR" if args.baseline_src else ""
+    command = (
+        f"python benchmarks/bench_tolerant_steps.py --targets {args.targets}"
+        + (" --paper" if args.paper else "")
+        + (" --baseline-src DIR" if args.baseline_src else "")
     )
-    body = f"""## The `exact` planner's scored step on tolerant regions
+    cells = (
+        "the paper's region without NLoS (Table I and the held-out scenario of the robustness study)"
+        if args.paper
+        else "tolerant regions: cells of the robustness study (Table I and its held-out scenario, "
+        "NLoS rate 0.1 with 50 m mean bias, `tolerate` 1, 2, 3)"
+    )
+    title = "the paper's region" if args.paper else "tolerant regions"
+    body = f"""## The `exact` planner's scored step on {title}
 
 `{command}` on {machine()}; load average {load:.1f} when it started (other jobs shared the
-machine; three long studies ran at nice 19). Cells of the robustness study (Table I and the
-held-out scenario, NLoS rate 0.1 with 50 m mean bias, `tolerate` 1, 2, 3), the first
+machine; three long studies ran at nice 19). The `exact` planner on {cells}, the first
 {args.targets} targets each; CPU ms of `plan` per scored step (`time.process_time`), and the
 median wall time the missions record for those steps.
 
@@ -116,7 +131,7 @@ median wall time the missions record for those steps.
 {table}
 {same}
 """
-    write_section("tolerant-steps", body)
+    write_section("paper-steps" if args.paper else "tolerant-steps", body)
     print(body)
 
 
