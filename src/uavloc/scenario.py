@@ -36,8 +36,6 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any, Literal
 
-from scipy import special
-
 from uavloc.errors import ScenarioError
 from uavloc.files import read_toml
 from uavloc.validation import Rule, check_mapping, label, setting, short_repr, validate
@@ -374,5 +372,8 @@ def t_critical(level: float, num_samples: int) -> float:
 def _t_ppf(level: float, num_samples: int) -> float:
     # Cached: a session computes one interval per measurement, mostly of the same sample count.
     # stdtrit is the t distribution's inverse CDF (what scipy.stats.t.ppf calls), without
-    # importing scipy.stats, which takes half a second.
+    # importing scipy.stats, which takes half a second; scipy.special itself is imported here,
+    # on the first interval, so that commands given radii (not samples) never load it.
+    from scipy import special
+
     return float(special.stdtrit(num_samples - 1, 0.5 * (1.0 + level)))

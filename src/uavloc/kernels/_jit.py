@@ -13,6 +13,13 @@ Two things of numba's own cache are not good enough here, so the cache location 
   the cache off), the package's ``__pycache__``, ``$XDG_CACHE_HOME/uavloc/kernels`` (or
   ``~/.cache/...``) and the system's temporary directory is used; with none, the kernels still
   work, compiled afresh in each process.
+
+And one cost of numba's is avoided: before it loads a cached kernel, numba "refreshes" its
+compiler (imports and registers every typing and lowering rule it has, scipy.linalg among them),
+0.3-0.4 s of CPU, although code loaded from the cache is never typed nor lowered again. Here a
+kernel's cache only starts numba's runtime (the memory allocator the loaded code links against)
+before it loads; a cache miss compiles as numba always does, and the compiler refreshes itself
+then. The loaded machine code is the same either way, so results do not depend on it.
 """
 
 from __future__ import annotations
@@ -116,6 +123,34 @@ def _register_locator() -> bool:
 _CACHED = CACHE_DIR is not None and _register_locator()
 
 
+def _light_cache_class() -> type | None:
+    """numba's per-function cache, loading without the compiler's refresh; None if internals differ."""
+    try:
+        from numba.core.caching import FunctionCache
+        from numba.core.runtime import rtsys
+
+        FunctionCache._load_overload  # noqa: B018 - present in the numba versions this supports
+        FunctionCache._guard_against_spurious_io_errors  # noqa: B018
+    except (ImportError, AttributeError):  # pragma: no cover - another numba layout
+        return None
+
+    class KernelCache(FunctionCache):  # type: ignore[misc, valid-type]
+        """Loads a cached kernel after starting numba's runtime only (see the module docstring)."""
+
+        def load_overload(self, sig: Any, target_context: Any) -> Any:
+            # The runtime's symbols (NRT_*) are what the loaded code links against; the helper
+            # and math symbols are installed when the target context is created. numba's own
+            # refresh is still what the compiler does on a cache miss.
+            rtsys.initialize(target_context)
+            with self._guard_against_spurious_io_errors():
+                return self._load_overload(sig, target_context)
+
+    return KernelCache
+
+
+_KERNEL_CACHE = _light_cache_class() if _CACHED else None
+
+
 def njit(fn: Callable[..., Any]) -> Any:
     """Compile ``fn`` lazily with numba (cached when a cache directory is writable).
 
@@ -123,4 +158,7 @@ def njit(fn: Callable[..., Any]) -> Any:
     instead of raising. No ``fastmath``: the kernels round as the reference does, operation by
     operation.
     """
-    return numba.njit(cache=_CACHED, error_model="numpy")(fn)
+    dispatcher = numba.njit(cache=_CACHED, error_model="numpy")(fn)
+    if _KERNEL_CACHE is not None and isinstance(getattr(dispatcher, "_cache", None), _KERNEL_CACHE.__base__):
+        dispatcher._cache = _KERNEL_CACHE(dispatcher.py_func)
+    return dispatcher

@@ -32,12 +32,12 @@ Algorithm 1 starts each step from one step toward the estimate.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from functools import partial
 from typing import Literal
 
 import numpy as np
-from cvxpy.error import SolverError
 
 from uavloc.arrays import FloatArray
 from uavloc.errors import exception_line
@@ -243,6 +243,16 @@ def _aco(
     return frame.back(u), status, len(objective), tuple(objective)
 
 
+def _solve_failures() -> tuple[type[Exception], ...]:
+    """The exceptions of a failed solve: RuntimeError and, once cvxpy is loaded, its SolverError.
+
+    cvxpy takes half a second to import and only the cvxpy solver path uses it; before it is
+    loaded, no SolverError can have been raised, so it is not imported to be caught.
+    """
+    errors = sys.modules.get("cvxpy.error")
+    return (RuntimeError,) if errors is None else (RuntimeError, errors.SolverError)
+
+
 class Algorithm1(Planner[ACOSettings]):
     """The paper's Algorithm 1: P4 by ACO online, around the estimate ``p_proj`` of ``S_{n-1}``."""
 
@@ -271,7 +281,7 @@ class Algorithm1(Planner[ACOSettings]):
                 use_inner=True,
                 solver_path=self.solver_path,
             )
-        except (RuntimeError, SolverError) as exc:
+        except _solve_failures() as exc:
             # The predicted problem is infeasible (an empty region) or the conic solver failed:
             # keep closing in on the estimate rather than hover.
             return Plan(init[0], f"fallback: {exception_line(exc)}; one step toward the estimate")
@@ -319,7 +329,7 @@ class Baseline1(Planner[ACOSettings]):
                     use_inner=False,
                     solver_path=self.solver_path,
                 )
-            except (RuntimeError, SolverError) as exc:
+            except _solve_failures() as exc:
                 path, status, iterations, objective = (
                     np.array(init[1:]),
                     f"fallback: {exception_line(exc)}; the straight path",
