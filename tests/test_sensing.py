@@ -124,3 +124,58 @@ def test_monte_carlo_joint_coverage_is_alpha_to_the_k(paper):
     joint = paper.replace(coverage="joint")
     q = _coverage(joint, 20000, seed=2)
     assert abs(q - 0.99) < 4 * np.sqrt(0.99 * 0.01 / 20000)
+
+
+# --------------------------------------------------------------------------- bounded_minimum
+def _scipy_bounded(func, lo, hi, xatol):
+    from scipy.optimize import minimize_scalar
+
+    return float(minimize_scalar(func, bounds=(lo, hi), method="bounded", options={"xatol": xatol}).x)
+
+
+def test_bounded_minimum_is_scipys_to_the_bit_on_held_out_scenarios():
+    # best_ground_distance_m no longer imports scipy.optimize: its port of the bounded Brent
+    # method must return the very float scipy's does, or every `exact` mission would change.
+    from uavloc.scenario import Scenario
+    from uavloc.sensing import best_ground_distance_m, bounded_minimum, expected_annulus_m
+
+    rng = np.random.default_rng(913)
+    for _ in range(40):
+        sc = Scenario.paper().replace(
+            altitude_m=float(rng.uniform(20.0, 400.0)),
+            confidence=float(rng.uniform(0.8, 0.999)),
+            samples_per_waypoint=int(rng.integers(3, 60)),
+            power_gain_db=float(rng.uniform(-60.0, -40.0)),
+        )
+        h = sc.altitude_m
+
+        def width(rho, sc=sc):
+            inner, outer = expected_annulus_m(rho, sc)
+            return float(outer - inner)
+
+        expected = _scipy_bounded(width, 1e-3 * h, 10.0 * h, 1e-6 * h)
+        assert best_ground_distance_m(sc) == expected
+        assert bounded_minimum(width, 1e-3 * h, 10.0 * h, xatol=1e-6 * h) == expected
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_bounded_minimum_is_scipys_to_the_bit_on_other_functions(seed):
+    # Minima inside, at either bound, flat stretches and kinks: every branch of the method
+    # (parabolic steps, golden steps, steps clipped near a bound).
+    from uavloc.sensing import bounded_minimum
+
+    rng = np.random.default_rng(seed)
+    c, w = float(rng.uniform(-3, 3)), float(rng.uniform(0.1, 5))
+    functions = [
+        lambda x: (x - c) ** 2,
+        lambda x: abs(x - c) + 0.1 * np.sin(w * x),
+        lambda x: float(np.cos(w * x) + 0.01 * x),
+        lambda x: max(x - c, 0.0),
+        lambda x: float(np.exp(x) - w * x),
+        lambda x: -x,
+    ]
+    for func in functions:
+        lo = float(rng.uniform(-4, 0))
+        hi = lo + float(rng.uniform(0.5, 8))
+        for xatol in (1e-5, 1e-9, 1e-2):
+            assert bounded_minimum(func, lo, hi, xatol=xatol) == _scipy_bounded(func, lo, hi, xatol)

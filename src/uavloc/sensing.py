@@ -320,8 +320,6 @@ def best_ground_distance_m(scenario: Scenario) -> float:
     numerically here. At confidence 1 (``t`` infinite) every annulus is the whole plane; the
     thin-annulus limit ``h / sqrt(2)`` is returned.
     """
-    from scipy.optimize import minimize_scalar
-
     if not math.isfinite(scenario.t_quantile):
         return scenario.altitude_m / math.sqrt(2.0)
 
@@ -330,8 +328,90 @@ def best_ground_distance_m(scenario: Scenario) -> float:
         return float(outer - inner)
 
     h = scenario.altitude_m
-    res = minimize_scalar(width, bounds=(1e-3 * h, 10.0 * h), method="bounded", options={"xatol": 1e-6 * h})
-    return float(res.x)
+    return bounded_minimum(width, 1e-3 * h, 10.0 * h, xatol=1e-6 * h)
+
+
+def _sign(x: float) -> float:
+    """The ``sign(x) + (x == 0)`` of numpy: 1 for x >= 0, -1 below (NaN stays NaN)."""
+    if x != x:
+        return x
+    return 1.0 if x >= 0.0 else -1.0
+
+
+def bounded_minimum(
+    func: typing.Callable[[float], float], lo: float, hi: float, xatol: float = 1e-5, maxiter: int = 500
+) -> float:
+    """The minimizer of ``func`` on ``[lo, hi]`` by Brent's bounded method (golden section and parabolas).
+
+    The operations of scipy's ``minimize_scalar(method="bounded")`` (``fminbound``), one for one,
+    so the answer is the same float (``tests/test_sensing.py`` compares them on many functions):
+    importing ``scipy.optimize`` for this one minimum would cost a planner's first answer a
+    third of a second of CPU. Adapted from SciPy (BSD-3-Clause licence, Copyright (c) 2001-2002
+    Enthought, Inc., 2003-2024 SciPy Developers).
+    """
+    sqrt_eps = math.sqrt(2.2e-16)
+    golden_mean = 0.5 * (3.0 - math.sqrt(5.0))
+    a, b = float(lo), float(hi)
+    fulc = a + golden_mean * (b - a)
+    nfc, xf = fulc, fulc
+    rat = e = 0.0
+    x = xf
+    fx = func(x)
+    num = 1
+    ffulc = fnfc = fx
+    xm = 0.5 * (a + b)
+    tol1 = sqrt_eps * abs(xf) + xatol / 3.0
+    tol2 = 2.0 * tol1
+    while abs(xf - xm) > (tol2 - 0.5 * (b - a)):
+        golden = True
+        if abs(e) > tol1:  # try a parabolic fit
+            golden = False
+            r = (xf - nfc) * (fx - ffulc)
+            q = (xf - fulc) * (fx - fnfc)
+            p = (xf - fulc) * q - (xf - nfc) * r
+            q = 2.0 * (q - r)
+            if q > 0.0:
+                p = -p
+            q = abs(q)
+            r = e
+            e = rat
+            if abs(p) < abs(0.5 * q * r) and p > q * (a - xf) and p < q * (b - xf):
+                rat = (p + 0.0) / q
+                x = xf + rat
+                if (x - a) < tol2 or (b - x) < tol2:
+                    rat = tol1 * _sign(xm - xf)
+            else:
+                golden = True
+        if golden:
+            e = (a - xf) if xf >= xm else (b - xf)
+            rat = golden_mean * e
+        x = xf + _sign(rat) * max(abs(rat), tol1)
+        fu = func(x)
+        num += 1
+        if fu <= fx:
+            if x >= xf:
+                a = xf
+            else:
+                b = xf
+            fulc, ffulc = nfc, fnfc
+            nfc, fnfc = xf, fx
+            xf, fx = x, fu
+        else:
+            if x < xf:
+                a = x
+            else:
+                b = x
+            if fu <= fnfc or nfc == xf:
+                fulc, ffulc = nfc, fnfc
+                nfc, fnfc = x, fu
+            elif fu <= ffulc or fulc == xf or fulc == nfc:  # noqa: SIM109 - `in` is True for one NaN object
+                fulc, ffulc = x, fu
+        xm = 0.5 * (a + b)
+        tol1 = sqrt_eps * abs(xf) + xatol / 3.0
+        tol2 = 2.0 * tol1
+        if num >= maxiter:
+            break
+    return float(xf)
 
 
 def _annulus_of(

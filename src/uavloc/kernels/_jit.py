@@ -124,7 +124,7 @@ _CACHED = CACHE_DIR is not None and _register_locator()
 
 
 def _light_cache_class() -> type | None:
-    """numba's per-function cache, loading without the compiler's refresh; None if internals differ."""
+    """The per-function cache of numba, loading without its compiler's refresh (None: other internals)."""
     try:
         from numba.core.caching import FunctionCache
         from numba.core.runtime import rtsys

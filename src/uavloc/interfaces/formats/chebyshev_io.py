@@ -252,12 +252,50 @@ def _finite_or_none(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+#: A small region (three annuli about the point (60, 60) m) that the process's first solve of
+#: each kind runs untimed, to load what the solvers need (see :func:`prepare_solvers`).
+_SETUP_REGION = ConfidenceRegion(
+    np.array([[0.0, 0.0], [100.0, 0.0], [0.0, 100.0]]),
+    np.array([82.0, 70.0, 70.0]),
+    np.array([88.0, 75.0, 75.0]),
+)
+_PREPARED: set[tuple[str, bool, str]] = set()
+
+
+def prepare_solvers(method: str = "fast", tolerant: bool = False) -> bool:
+    """Load what a solve by ``method`` needs, once per process; True if this call did it.
+
+    The first call of a compiled kernel in a process loads its machine code from the disk cache
+    (tens of milliseconds; after an install or upgrade, a compilation of tens of seconds), and the
+    ``sdp`` method imports cvxpy (half a second). Both are a cost of the process, not of a region:
+    :func:`solve_request` pays them here, before it starts its clocks, so that ``solve_us`` is
+    the solve's time on every line, the first one of a batch too. What a fresh process waits for
+    in all is its time to the first answer (BENCHMARKS.md, "commands"). The region solved here
+    is a fixed one; its answers are discarded, and no answer depends on it.
+    """
+    from uavloc.kernels import geometry
+
+    key = (method, tolerant, geometry())
+    if key in _PREPARED:
+        return False
+    region = _SETUP_REGION.tolerating(1) if tolerant else _SETUP_REGION
+    relaxed_circle(region, method)
+    chebyshev_circle(region)
+    _PREPARED.add(key)
+    return True
+
+
 def solve_request(
     region: ConfidenceRegion, method: str = "fast", coverage: float | None = None
 ) -> dict[str, Any]:
-    """Compute the response object for one region (with ``coverage``, its stated coverage)."""
+    """Compute the response object for one region (with ``coverage``, its stated coverage).
+
+    ``solve_us`` times the two solves only: the process's one-time setup (loading the compiled
+    kernels, importing cvxpy) is done first, untimed, by :func:`prepare_solvers`.
+    """
     if method not in METHODS:
         raise InputError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    prepare_solvers(method, region.max_misses > 0)
     t0 = time.perf_counter()
     relaxed = relaxed_circle(region, method)
     t1 = time.perf_counter()
