@@ -58,3 +58,33 @@ def write_section(name: str, body: str) -> None:
     else:
         text = text.rstrip() + "\n\n" + block + "\n"
     BENCHMARKS_MD.write_text(text)
+
+
+def user_environment(**extra: str) -> dict[str, str]:
+    """The environment of a command timed as a user runs it: bytecode caching on.
+
+    A job runner may set PYTHONDONTWRITEBYTECODE, which makes every fresh process compile
+    uavloc's sources again; a user's Python writes the bytecode once and loads it after.
+    """
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env.update(extra)
+    return env
+
+
+def niced_jobs() -> str:
+    """A sentence on the processes running at a nice level of 19 (background jobs), if any."""
+    count = 0
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        # After the command name: state is field 3 of stat(5), nice field 19.
+        if len(fields) > 16 and int(fields[16]) >= 19 and fields[0] in "RD":
+            count += 1
+    if not count:
+        return ""
+    return (
+        f" {count} background process(es) computed at nice 19 meanwhile (they yield the CPU to a"
+        " normal-priority job, but share caches and memory bandwidth)."
+    )

@@ -4,8 +4,15 @@ Each command runs as a user runs it, a fresh process in a scratch directory, ``-
 the section ``commands`` of BENCHMARKS.md gets the median wall time, the CPU time of the process
 and its children (which machine load does not inflate), and the load average when it ran::
 
-    python benchmarks/bench_commands.py                  # reproduce, reproduce --seeds 30, tutorial study
+    python benchmarks/bench_commands.py                  # reproduce, the tutorial study, start-up rows
     python benchmarks/bench_commands.py --tests --study  # also the fast test tier and the default study
+    python benchmarks/bench_commands.py --cold           # also reproduce with an empty kernel cache
+
+The start-up rows (``chebyshev``, ``help``, ``plan-first``) are what a fresh process costs before
+its first answer: ``plan-first`` is timed from starting ``uavloc plan --stdio`` to reading its
+answer to ``next`` after a ``start`` (then stdin is closed). ``reproduce-cold`` is the first run
+after installing or upgrading: the kernels compile (into a fresh ``UAVLOC_KERNEL_CACHE``) first.
+Commands run with bytecode caching on, as a user's do (``_report.user_environment``).
 
 README.md quotes these rows after a ``<!-- time: NAME -->`` marker, and this script rewrites the
 number after each marker; ``tests/test_docs_numbers.py`` fails when a quoted number and this
@@ -26,11 +33,21 @@ import time
 
 import numpy as np
 
-from _report import ROOT, machine, write_section
+from _report import ROOT, machine, niced_jobs, user_environment, write_section
 
 #: name -> (command, what it is). ``{tmp}`` is a fresh scratch directory per run.
 #: How many processes of each command compute at once (for the estimate on an idle machine).
-PARALLEL = {"reproduce": 1, "reproduce-30": 2, "tutorial-study": 2, "tests": 2, "study": 2}
+PARALLEL = {
+    "reproduce": 1,
+    "reproduce-cold": 1,
+    "reproduce-30": 2,
+    "tutorial-study": 2,
+    "tests": 2,
+    "study": 2,
+    "chebyshev": 1,
+    "help": 1,
+    "plan-first": 1,
+}
 COMMANDS: dict[str, tuple[list[str], str]] = {
     "reproduce": (
         ["uavloc", "reproduce", "--out", "{tmp}/r"],
@@ -57,7 +74,18 @@ COMMANDS: dict[str, tuple[list[str], str]] = {
         ],
         "the tutorial's study: 18 episodes on 2 workers",
     ),
+    "chebyshev": (
+        ["uavloc", "chebyshev", str(ROOT / "examples" / "region.json")],
+        "a fresh process: both circles of one region, kernels cached",
+    ),
+    "help": (["uavloc", "--help"], "the command list"),
+    "plan-first": (
+        ["uavloc", "plan", "--stdio"],
+        "a fresh `plan` process to its first waypoint: `start` (3 initial measurements, `exact`), `next`",
+    ),
 }
+#: Environment of a command, beyond the user's (``{tmp}`` as in the commands).
+ENV: dict[str, dict[str, str]] = {"reproduce-cold": {"UAVLOC_KERNEL_CACHE": "{tmp}/kernels"}}
 OPTIONAL: dict[str, tuple[list[str], str]] = {
     # The check of the quoted times is left out: it reads the row this run is about to write.
     "tests": (
@@ -77,22 +105,73 @@ OPTIONAL: dict[str, tuple[list[str], str]] = {
         ["uavloc", "sweep", str(ROOT / "examples" / "study.toml"), "--db", "{tmp}/study.db"],
         "the default study, 1800 episodes on 2 workers",
     ),
+    "reproduce-cold": (
+        ["uavloc", "reproduce", "--out", "{tmp}/r"],
+        "`reproduce` after installing: the kernels compile first, once",
+    ),
 }
 
 
-def run_once(command: list[str]) -> tuple[float, float]:
+def plan_requests() -> str:
+    """``start`` with the three initial measurements of Table I (seeded), then ``next``."""
+    import json
+
+    from uavloc.scenario import Scenario
+    from uavloc.sensing import sample_ranges
+
+    sc = Scenario.paper()
+    rng = np.random.default_rng(2029)
+    target = (610.0, 380.0)
+    initial = [
+        {
+            "waypoint": [float(x), float(y)],
+            "ranges": sample_ranges(rng, np.array((x, y)), target, sc).tolist(),
+        }
+        for x, y in sc.initial_waypoints_m
+    ]
+    return json.dumps({"op": "start", "planner": "exact", "initial": initial}) + '\n{"op": "next"}\n'
+
+
+def first_answer(args: list[str], cwd: str, env: dict[str, str]) -> float:
+    """Seconds from starting ``uavloc plan --stdio`` to reading its answer to ``next``."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(
+        args,
+        cwd=cwd,
+        env=env,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert proc.stdin is not None and proc.stdout is not None
+    proc.stdin.write(plan_requests())
+    proc.stdin.flush()
+    answers = [proc.stdout.readline(), proc.stdout.readline()]
+    wall = time.perf_counter() - t0
+    proc.stdin.close()
+    proc.communicate(timeout=600)
+    if proc.returncode != 0 or '"ok": true' not in answers[1]:
+        raise SystemExit(f"{' '.join(args)} failed: {answers}")
+    return wall
+
+
+def run_once(name: str, command: list[str]) -> tuple[float, float]:
     """Wall and CPU seconds (the process and its children) of one run in a scratch directory."""
     tmp = tempfile.mkdtemp(prefix="uavloc-bench-")
     try:
         args = [a.replace("{tmp}", tmp) for a in command]
+        env = user_environment(**{k: v.replace("{tmp}", tmp) for k, v in ENV.get(name, {}).items()})
+        cwd = str(ROOT) if args[0] == sys.executable else tmp
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        t0 = time.perf_counter()
-        done = subprocess.run(
-            args, cwd=ROOT if args[0] == sys.executable else tmp, capture_output=True, text=True
-        )
-        if done.returncode != 0:  # a failing command has no time worth writing down
-            raise SystemExit(f"{' '.join(args)} failed:\n{done.stdout[-4000:]}\n{done.stderr[-4000:]}")
-        wall = time.perf_counter() - t0
+        if name == "plan-first":
+            wall = first_answer(args, cwd, env)
+        else:
+            t0 = time.perf_counter()
+            done = subprocess.run(args, cwd=cwd, capture_output=True, text=True, env=env)
+            if done.returncode != 0:  # a failing command has no time worth writing down
+                raise SystemExit(f"{' '.join(args)} failed:\n{done.stdout[-4000:]}\n{done.stderr[-4000:]}")
+            wall = time.perf_counter() - t0
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
         return wall, cpu
@@ -139,24 +218,27 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--tests", action="store_true", help="also time the fast test tier (minutes)")
     parser.add_argument("--study", action="store_true", help="also time the default study (minutes)")
+    parser.add_argument("--cold", action="store_true", help="also time reproduce with an empty kernel cache")
     parser.add_argument("--only", help="comma-separated names to measure (default: all but the optional)")
     args = parser.parse_args()
     chosen = dict(COMMANDS)
     if args.only:
         wanted = args.only.split(",")
         chosen = {k: v for k, v in {**COMMANDS, **OPTIONAL}.items() if k in wanted}
-    for flag in ("tests", "study"):
+    for flag, name in (("tests", "tests"), ("study", "study"), ("cold", "reproduce-cold")):
         if getattr(args, flag):
-            chosen[flag] = OPTIONAL[flag]
+            chosen[name] = OPTIONAL[name]
+    background = niced_jobs()
     kept = earlier_rows()
     rows = []
     for name, (command, what) in chosen.items():
         repeats = 1 if name in OPTIONAL else args.repeats
         load = os.getloadavg()[0]
-        runs = [run_once(command) for _ in range(repeats)]
+        runs = [run_once(name, command) for _ in range(repeats)]
         wall, cpu = (float(np.median([r[i] for r in runs])) for i in (0, 1))
         shown = " ".join(a if "{tmp}" not in a else a.replace("{tmp}/", "") for a in command)
         shown = shown.replace(sys.executable, "python").replace(str(ROOT) + "/", "")
+        shown = " ".join([*(f"{k}={v.replace('{tmp}/', '')}" for k, v in ENV.get(name, {}).items()), shown])
         # On an idle 2-core machine the wall time is the CPU time spread over the processes that
         # compute at once; under load the measured wall time says more about the other jobs.
         idle = wall if load <= (os.cpu_count() or 1) else max(cpu / PARALLEL.get(name, 1), 0.1)
@@ -175,7 +257,8 @@ def main() -> None:
             "the 1-minute load average when it started. *Idle* is what a user with the machine to",
             "themselves waits: the wall time when the load was at most the cores, else the CPU time over",
             "the processes that compute at once (a shared machine's load makes the wall time longer, not",
-            "the CPU time). README.md quotes *idle*.",
+            "the CPU time). README.md quotes *idle*. Bytecode caching was on, as for a user." + background,
+            "For `plan-first` the wall time is to the answer to `next`; the CPU time, to the process's exit.",
             "",
             "| name | command | what | wall (s) | CPU (s) | load | idle (s) | runs |",
             "|---|---|---|---|---|---|---|---|",
