@@ -174,3 +174,20 @@ def test_session_names_resolve_lazily():
     assert set(session.__all__) <= set(dir(session))
     with pytest.raises(AttributeError):
         session.no_such_name  # noqa: B018
+
+
+def test_a_run_says_when_it_compiles_the_kernels_first(tmp_path, monkeypatch, capsys):
+    from uavloc.interfaces.cli.common import note_first_compilation
+    from uavloc.kernels import _jit, using_geometry
+
+    monkeypatch.setattr(_jit, "CACHE_DIR", tmp_path)  # an empty cache: a new install
+    note_first_compilation()
+    assert "compiling uavloc's geometry kernels first" in capsys.readouterr().err
+    with using_geometry("numpy"):  # nothing to compile
+        note_first_compilation()
+    assert capsys.readouterr().err == ""
+    (tmp_path / "arcs.boundary_arcs-1.py311.nbi").write_bytes(b"")  # a filled cache
+    note_first_compilation()
+    monkeypatch.setattr(_jit, "CACHE_DIR", None)  # no cache at all: every process compiles, quietly
+    note_first_compilation()
+    assert capsys.readouterr().err == ""

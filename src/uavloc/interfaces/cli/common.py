@@ -105,6 +105,28 @@ def wrote(text: str) -> None:
     print(f"wrote {text}", file=sys.stderr, flush=True)
 
 
+def note_first_compilation() -> None:
+    """Say on stderr when this run compiles the geometry kernels first (a new install or upgrade).
+
+    Compiling them takes tens of seconds of CPU, once per set of kernel sources; without a word,
+    a progress bar's first step (and its estimate of the time left) would look stuck.
+    """
+    from uavloc.kernels import compiled
+
+    if not compiled():
+        return
+    from uavloc.kernels import _jit
+
+    if _jit.CACHE_DIR is None or any(_jit.CACHE_DIR.glob("*.nbi")):
+        return  # no cache (then every process compiles, and says nothing) or one already filled
+    print(
+        "note: compiling uavloc's geometry kernels first, once for this installation (tens of "
+        "seconds; later runs load them; `python -m uavloc.region.warm` compiles them ahead of time)",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
 def check_seed(flag: str, seed: int) -> None:
     """Refuse a seed outside ``[0, 2^63)`` (what SQLite and numpy's seeds hold)."""
     if not 0 <= seed < 2**63:

@@ -9,7 +9,15 @@ from typing import Annotated
 import typer
 
 from uavloc.errors import ConfigError
-from uavloc.interfaces.cli.common import CommandExit, check_seed, fmt_m, out_dir, refuse_overwrite, wrote
+from uavloc.interfaces.cli.common import (
+    CommandExit,
+    check_seed,
+    fmt_m,
+    note_first_compilation,
+    out_dir,
+    refuse_overwrite,
+    wrote,
+)
 
 
 def reproduce(
@@ -82,6 +90,7 @@ def reproduce(
     t0 = time.perf_counter()
     from uavloc.interfaces.cli.progress import progress_bar
 
+    note_first_compilation()
     try:
         with progress_bar("reproduce", "steps") as bar:
             task = bar.add_task("run", total=total)

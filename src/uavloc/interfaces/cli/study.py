@@ -10,7 +10,14 @@ from typing import Annotated
 import typer
 
 from uavloc.errors import ConfigError, InputError
-from uavloc.interfaces.cli.common import CommandExit, check_seed, out_dir, refuse_overwrite, wrote
+from uavloc.interfaces.cli.common import (
+    CommandExit,
+    check_seed,
+    note_first_compilation,
+    out_dir,
+    refuse_overwrite,
+    wrote,
+)
 
 
 def sweep(
@@ -118,6 +125,8 @@ def sweep(
         return
     from uavloc.interfaces.cli.progress import progress_bar
 
+    if not scheduler:  # a cluster's workers have their own caches
+        note_first_compilation()
     with Store(db) as store, progress_bar("sweep", "episodes") as bar:
         task = bar.add_task("sweep", total=None)
 
