@@ -20,7 +20,10 @@ clock starts; its cost is in the first line's wall time, reported beside.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -31,6 +34,7 @@ import numpy as np
 
 from _report import best_of, machine, niced_jobs, user_environment, write_section
 from bench_chebyshev import HELD_OUT
+from uavloc.interfaces.cli import main as cli_main
 from uavloc.interfaces.formats.chebyshev_io import solve_request
 from uavloc.kernels import compiled
 from uavloc.region import ConfidenceRegion, relaxed_fast
@@ -50,6 +54,7 @@ def main() -> None:
             if relaxed_fast(reg).ok:  # an empty region is answered without a solve
                 regions.append(reg)
     background = niced_jobs()
+    load = os.getloadavg()[0]
     cold, warm, kernel = [], [], []
     if compiled():
         from uavloc.kernels import lifted
@@ -98,6 +103,11 @@ def main() -> None:
         rest, _ = proc.communicate()
         if proc.returncode != 0:
             raise SystemExit("uavloc chebyshev --batch failed")
+        # The same batch loop in this process, its answers into memory: no pipe, no flush per line.
+        buffer = io.StringIO()
+        with contextlib.redirect_stdout(buffer):
+            cli_main(["chebyshev", "--batch", str(batch)])
+        in_loop = [json.loads(line)["solve_us"]["relaxed"] * 1e-6 for line in buffer.getvalue().splitlines()]
     answers = [json.loads(line) for line in [first_line, *rest.splitlines()]]
     first = answers[0]["solve_us"]
     answers = answers[1:]  # the medians are of the other lines; the first is reported alone
@@ -112,12 +122,14 @@ def main() -> None:
             "## `uavloc chebyshev --batch`: what a caller sees",
             "",
             f"`python benchmarks/bench_chebyshev_cli.py --regions {args.regions} --seed {args.seed}` on "
-            f"{machine()}. {len(regions)} non-empty regions of the held-out scenarios (4 to 29 annuli); "
+            f"{machine()}; load average {load:.1f} when it started. "
+            f"{len(regions)} non-empty regions of the held-out scenarios (4 to 29 annuli); "
             "median relaxed (fast QP) solve time in microseconds:",
             "",
             "| how | median (us) |",
             "|---|---|",
             f"| `--batch`, `solve_us.relaxed` (one call per region, as a caller sees it) | {us(cli)} |",
+            f"| in process, the command's batch loop, answers into memory (no pipe) | {us(in_loop[1:])} |",
             f"| in process, as the command calls it (after an exact circle) | {us(interleaved)} |",
             f"| in process, cold: the first call on a fresh region, relaxed calls only | {us(cold)} |",
             f'| in process, warm: best of 5 calls (the "chebyshev" section\'s way) | {us(warm)} |',
@@ -132,8 +144,10 @@ def main() -> None:
             "command calls it, after the previous region's exact circle, it costs "
             f"{np.median(interleaved) / np.median(warm):.2f}x, and in `--batch` "
             f"{np.median(cli) / np.median(warm):.2f}x: the exact circle between two relaxed ones, the "
-            "parsing of each line and the machine's other jobs are what a caller pays on top (the "
-            "median is of single calls, not of a best of 5). What `solve_us.relaxed` times beyond the "
+            "parsing of each line, and in a process of its own the answer written to a pipe line by "
+            "line (a system call that lets the other jobs of a loaded machine in), are what a caller "
+            "pays on top (the median is of single calls, not of a best of 5). What `solve_us.relaxed` "
+            "times beyond the "
             "kernel is the Python around it: the checks for trivial regions, the call into the kernel "
             "and the result object. The exact circle's `solve_us.exact` median is "
             f"{us(cli_exact)} us.",

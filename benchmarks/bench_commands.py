@@ -149,8 +149,11 @@ def first_answer(args: list[str], cwd: str, env: dict[str, str]) -> float:
     proc.stdin.flush()
     answers = [proc.stdout.readline(), proc.stdout.readline()]
     wall = time.perf_counter() - t0
-    proc.stdin.close()
-    proc.communicate(timeout=600)
+    proc.stdin.close()  # the end of the requests: the server exits
+    proc.stdout.read()
+    assert proc.stderr is not None
+    proc.stderr.read()
+    proc.wait(timeout=600)
     if proc.returncode != 0 or '"ok": true' not in answers[1]:
         raise SystemExit(f"{' '.join(args)} failed: {answers}")
     return wall
