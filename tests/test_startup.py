@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 
 #: Modules no request of `uavloc chebyshev` (radii, fast method) or `uavloc plan`'s first answer
-#: needs; each takes from a tenth to half a second of CPU to import.
+#: needs; each is slow to import.
 HEAVY = (
     "cvxpy",
     "scipy.optimize",

@@ -372,7 +372,7 @@ def t_critical(level: float, num_samples: int) -> float:
 def _t_ppf(level: float, num_samples: int) -> float:
     # Cached: a session computes one interval per measurement, mostly of the same sample count.
     # stdtrit is the t distribution's inverse CDF (what scipy.stats.t.ppf calls), without
-    # importing scipy.stats, which takes half a second; scipy.special itself is imported here,
+    # importing scipy.stats, which is much slower to import; scipy.special itself is imported here,
     # on the first interval, so that commands given radii (not samples) never load it.
     from scipy import special
 

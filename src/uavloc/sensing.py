@@ -345,8 +345,8 @@ def bounded_minimum(
 
     The operations of scipy's ``minimize_scalar(method="bounded")`` (``fminbound``), one for one,
     so the answer is the same float (``tests/test_sensing.py`` compares them on many functions):
-    importing ``scipy.optimize`` for this one minimum would cost a planner's first answer a
-    third of a second of CPU. Adapted from SciPy (BSD-3-Clause licence, Copyright (c) 2001-2002
+    importing ``scipy.optimize``, one of scipy's slowest imports, for this one minimum would delay
+    a planner's first answer. Adapted from SciPy (BSD-3-Clause licence, Copyright (c) 2001-2002
     Enthought, Inc., 2003-2024 SciPy Developers).
     """
     sqrt_eps = math.sqrt(2.2e-16)

@@ -246,8 +246,8 @@ def _aco(
 def _solve_failures() -> tuple[type[Exception], ...]:
     """The exceptions of a failed solve: RuntimeError and, once cvxpy is loaded, its SolverError.
 
-    cvxpy takes half a second to import and only the cvxpy solver path uses it; before it is
-    loaded, no SolverError can have been raised, so it is not imported to be caught.
+    cvxpy is slow to import and only the cvxpy solver path uses it; before it is loaded, no
+    SolverError can have been raised, so it is not imported to be caught.
     """
     errors = sys.modules.get("cvxpy.error")
     return (RuntimeError,) if errors is None else (RuntimeError, errors.SolverError)

@@ -108,8 +108,9 @@ def wrote(text: str) -> None:
 def note_first_compilation() -> None:
     """Say on stderr when this run compiles the geometry kernels first (a new install or upgrade).
 
-    Compiling them takes tens of seconds of CPU, once per set of kernel sources; without a word,
-    a progress bar's first step (and its estimate of the time left) would look stuck.
+    Compiling them takes a while, once per set of kernel sources (BENCHMARKS.md, "Commands", row
+    ``reproduce-cold``); without a word, a progress bar's first step (and its estimate of the
+    time left) would look stuck.
     """
     from uavloc.kernels import compiled
 

@@ -263,7 +263,7 @@ _PREPARED: set[tuple[str, bool, str]] = set()
 
 #: How often :func:`prepare_solvers` runs its region: CPython specializes a function's bytecode
 #: only after its first few calls (8 in CPython 3.11), so that the first request's solve runs the
-#: same specialized code as the later ones. Each run takes well under a millisecond.
+#: same specialized code as the later ones.
 _SETUP_RUNS = 16
 
 
@@ -271,9 +271,8 @@ def prepare_solvers(method: str = "fast", tolerant: bool = False) -> bool:
     """Load what a solve by ``method`` needs, once per process; True if this call did it.
 
     The first call of a compiled kernel in a process loads its machine code from the disk cache
-    (tens of milliseconds; after an install or upgrade, a compilation of tens of seconds), the
-    ``sdp`` method imports cvxpy (half a second), and CPython runs a function's first calls
-    unspecialized (a few times slower). These are costs of the process, not of a region:
+    (after an install or upgrade, compiles it), the ``sdp`` method imports cvxpy, and CPython
+    runs a function's first calls unspecialized, slower. These are costs of the process, not of a region:
     :func:`solve_request` pays them here, before it starts its clocks, so that ``solve_us`` is
     the solve's time on every line, the first one of a batch too. What a fresh process waits for
     in all is its time to the first answer (BENCHMARKS.md, "Commands"). The region solved here
@@ -289,7 +288,7 @@ def prepare_solvers(method: str = "fast", tolerant: bool = False) -> bool:
         base = _SETUP_REGION
         region = ConfidenceRegion(base.centers_m, base.inner_m, base.outer_m)
         region = region.tolerating(1) if tolerant else region
-        if run == 0 or method == "fast":  # one SDP solve imports cvxpy; more would take a second
+        if run == 0 or method == "fast":  # one SDP solve imports cvxpy; more would be slow
             relaxed_circle(region, method)
         chebyshev_circle(region)
     _PREPARED.add(key)
