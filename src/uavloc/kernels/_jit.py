@@ -16,7 +16,8 @@ Two things of numba's own cache are not good enough here, so the cache location 
 
 And one cost of numba's is avoided: before it loads a cached kernel, numba "refreshes" its
 compiler (imports and registers every typing and lowering rule it has, scipy.linalg among them),
-0.3-0.4 s of CPU, although code loaded from the cache is never typed nor lowered again. Here a
+a large share of a fresh process's start-up, although code loaded from the cache is never typed
+nor lowered again (``tests/test_startup.py`` checks that it stays out). Here a
 kernel's cache only starts numba's runtime (the memory allocator the loaded code links against)
 before it loads; a cache miss compiles as numba always does, and the compiler refreshes itself
 then. The loaded machine code is the same either way, so results do not depend on it.
