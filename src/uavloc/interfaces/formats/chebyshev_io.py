@@ -252,12 +252,60 @@ def _finite_or_none(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+#: A small region (three annuli about the point (60, 60) m) that the process's first solve of
+#: each kind runs untimed, to load what the solvers need (see :func:`prepare_solvers`).
+_SETUP_REGION = ConfidenceRegion(
+    np.array([[0.0, 0.0], [100.0, 0.0], [0.0, 100.0]]),
+    np.array([82.0, 70.0, 70.0]),
+    np.array([88.0, 75.0, 75.0]),
+)
+_PREPARED: set[tuple[str, bool, str]] = set()
+
+#: How often :func:`prepare_solvers` runs its region: CPython specializes a function's bytecode
+#: only after its first few calls (8 in CPython 3.11), so that the first request's solve runs the
+#: same specialized code as the later ones.
+_SETUP_RUNS = 16
+
+
+def prepare_solvers(method: str = "fast", tolerant: bool = False) -> bool:
+    """Load what a solve by ``method`` needs, once per process; True if this call did it.
+
+    The first call of a compiled kernel in a process loads its machine code from the disk cache
+    (after an install or upgrade, compiles it), the ``sdp`` method imports cvxpy, and CPython
+    runs a function's first calls unspecialized, slower. These are costs of the process, not of a region:
+    :func:`solve_request` pays them here, before it starts its clocks, so that ``solve_us`` is
+    the solve's time on every line, the first one of a batch too. What a fresh process waits for
+    in all is its time to the first answer (BENCHMARKS.md, "Commands"). The region solved here
+    is a fixed one (a fresh copy each run, so nothing cached on it is reused); its answers are
+    discarded, and no answer depends on them.
+    """
+    from uavloc.kernels import geometry
+
+    key = (method, tolerant, geometry())
+    if key in _PREPARED:
+        return False
+    for run in range(_SETUP_RUNS):
+        base = _SETUP_REGION
+        region = ConfidenceRegion(base.centers_m, base.inner_m, base.outer_m)
+        region = region.tolerating(1) if tolerant else region
+        if run == 0 or method == "fast":  # one SDP solve imports cvxpy; more would be slow
+            relaxed_circle(region, method)
+        chebyshev_circle(region)
+    _PREPARED.add(key)
+    return True
+
+
 def solve_request(
     region: ConfidenceRegion, method: str = "fast", coverage: float | None = None
 ) -> dict[str, Any]:
-    """Compute the response object for one region (with ``coverage``, its stated coverage)."""
+    """Compute the response object for one region (with ``coverage``, its stated coverage).
+
+    ``solve_us`` times the two solves only: the process's one-time setup (loading the compiled
+    kernels, importing cvxpy) is done first, untimed, by :func:`prepare_solvers`.
+    """
     if method not in METHODS:
         raise InputError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    prepare_solvers(method, region.max_misses > 0)
     t0 = time.perf_counter()
     relaxed = relaxed_circle(region, method)
     t1 = time.perf_counter()
