@@ -2,6 +2,7 @@
 
 import itertools
 import math
+import os
 import subprocess
 import sys
 import warnings
@@ -343,3 +344,36 @@ def test_an_accuracy_stop_ends_the_episode_where_fly_stops():
     assert mission.stop == "reached" and len(rewards) < env.scenario.num_waypoints
     assert infos[-1]["R_exact"] <= 2.0 < infos[-2]["R_exact"]
     np.testing.assert_array_equal(_records_of(env), _records_of_fly(mission))
+
+
+def test_the_warm_up_runs_once_per_process_and_changes_no_episode(monkeypatch):
+    from uavloc.envs import localize
+
+    def zeros(env, obs):
+        return np.zeros(2, dtype=np.float32)
+
+    monkeypatch.setattr(localize, "_warm", True)  # as if done: this environment flies no probe
+    before = _episode(LocalizeEnv(scenario=SHORT), zeros, seed=3)
+    monkeypatch.setattr(localize, "_warm", False)  # as in a new process
+    env = LocalizeEnv(scenario=SHORT)  # its construction flies the throwaway step
+    assert localize._warm is True
+    assert localize.warm_up(env) is False  # once per process
+    after = _episode(env, zeros, seed=3)
+    for a, b in zip(before[0] + before[1], after[0] + after[1], strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert [i["R_exact"] for i in before[2]] == [i["R_exact"] for i in after[2]]
+
+
+@pytest.mark.slow  # a new interpreter importing gymnasium and uavloc
+def test_making_the_env_loads_the_kernels_that_forked_workers_inherit():
+    code = (
+        "import gymnasium as gym\n"
+        "import uavloc.envs\n"
+        "from uavloc.kernels import arcs, enclosing\n"
+        "before = len(arcs.add_annulus.signatures) + len(enclosing.chebyshev.signatures)\n"
+        "env = gym.make('uavloc/Localize-v0')\n"
+        "print(before, len(arcs.add_annulus.signatures) > 0, len(enclosing.chebyshev.signatures) > 0)\n"
+    )
+    env = {**os.environ, "UAVLOC_GEOMETRY": "compiled"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)
+    assert out.stdout.split() == ["0", "True", "True"]

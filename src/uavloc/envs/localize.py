@@ -202,6 +202,7 @@ class LocalizeEnv(gymnasium.Env[np.ndarray, Any]):
         self._mission_seed = 0
         self._episode = 0
         self._expert: tuple[int, int] | None = None
+        warm_up(self)
 
     def _target_distribution(self, target: Any) -> TargetDistribution:
         if isinstance(target, str):
@@ -321,3 +322,42 @@ class LocalizeEnv(gymnasium.Env[np.ndarray, Any]):
         if exact is not None and math.isfinite(exact.radius_m):
             info["center_m"] = np.array(exact.center_m, dtype=float)
         return info
+
+
+#: Whether :func:`warm_up` has run in this process (a forked process inherits it with the code).
+_warm = False
+
+
+def warm_up(env: LocalizeEnv) -> bool:
+    """Fly one throwaway step like ``env``'s, once per process; whether it ran now.
+
+    The geometry kernels load their machine code at their first call in a process, and parts of
+    the session are imported at their first use: about half a second of CPU, paid at the first
+    reset otherwise. Paying it when the first environment is *made* matters for the asynchronous
+    vector environment: Gymnasium makes one environment in the main process (for its spaces)
+    before it forks the workers, which then inherit the loaded code instead of each loading it
+    again (``docs/gym.md``, "Speed"). The step is flown by a second environment with its own
+    streams, on ``env``'s scenario and settings with the target at the area's centre; nothing of
+    ``env`` is drawn or changed, and the compiled code is deterministic, so episodes stay the
+    same to the bit (``tests/test_gym.py``).
+    """
+    global _warm
+    if _warm:
+        return False
+    _warm = True  # first: the probe below is an environment too
+    centre = tuple(0.5 * float(v) for v in env.scenario.area_m)
+    try:
+        probe = LocalizeEnv(
+            env.scenario,
+            env.settings,
+            target=centre,
+            action=env.options.action,
+            annuli=env.options.annuli,
+            bearings=env.options.bearings,
+        )
+        probe.reset(seed=0)
+        probe.action_space.seed(0)
+        probe.step(probe.action_space.sample())
+    except Exception:  # only a speed-up: the environment's own reset reports any problem
+        pass
+    return True
