@@ -365,8 +365,8 @@ def main() -> None:
             print(
                 f"round {r + 1}: {LABELS[c]}: {got['rate']:.0f} transitions/s, {got['cpu']:.2f} CPU ms each"
             )
-        controls.append(control_ratio(8, min(args.seconds, 5.0)))
-        paused.append(paused_env_cpu_ms(min(args.seconds, 5.0), args.seed + r))
+        controls.append(control_ratio(8, min(args.seconds, 2.0)))
+        paused.append(paused_env_cpu_ms(min(args.seconds, 3.0), args.seed + r))
         print(f"round {r + 1}: control: 8 busy processes do {controls[-1]:.2f}x the work of one")
     ticks1 = cpu_shares()
     load_after = os.getloadavg()[0]
@@ -374,9 +374,17 @@ def main() -> None:
     control = float(np.median(controls))
     med = {c: {k: float(np.median([run[k] for run in v])) for k in v[0]} for c, v in runs.items()}
     one, eight, batched = med[("loop", 1)], med[("async", 8)], med[("batched", 8)]
-    speedup = eight["rate"] / one["rate"]
-    bound = 2.0 * one["cpu"] / eight["cpu"]
-    here = control * one["cpu"] / eight["cpu"]
+    # Paired: each round's configurations against that round's loop, as the load drifts between rounds.
+    loop = runs[("loop", 1)]
+    vs = {
+        c: float(np.median([a["rate"] / b["rate"] for a, b in zip(v, loop, strict=True)]))
+        for c, v in runs.items()
+    }
+    cpu_vs = {c: [a["cpu"] / b["cpu"] for a, b in zip(v, loop, strict=True)] for c, v in runs.items()}
+    speedup = vs[("async", 8)]
+    bound = 2.0 / float(np.median(cpu_vs[("async", 8)]))
+    here = float(np.median([k / x for k, x in zip(controls, cpu_vs[("async", 8)], strict=True)]))
+    batched_bound = 2.0 / float(np.median(cpu_vs[("batched", 8)]))
 
     rows = "\n".join(
         stats_row(name, parts[key], "ms")
@@ -393,8 +401,9 @@ def main() -> None:
         m = med[c]
         return (
             f"| {LABELS[c]} | {m['rate']:.0f} [{min(rates):.0f}, {max(rates):.0f}] "
-            f"| {m['rate'] / one['rate']:.2f}x "
-            f"| {m['cpu']:.2f} | {m['env']:.2f} | {m['workers']:.2f} | {m['main']:.2f} |"
+            f"| {vs[c]:.2f}x "
+            f"| {m['cpu']:.2f} | {m['env']:.2f} | {m['workers']:.2f} | {m['main']:.2f} "
+            f"| {float(np.median(cpu_vs[c])):.2f}x |"
         )
 
     def verdict(ms: float) -> str:
@@ -421,14 +430,15 @@ targets uniform in the area, the default mission settings, random polar actions)
 Throughput: transitions per second (the steps that reset a finished episode, Gymnasium's
 default autoreset, are not transitions and are not counted; the resets' time is), each
 configuration made as a user makes it, warmed up by {WARM_STEPS} steps, then run for
-{args.seconds:g} s, {args.rounds} times alternating; median [min, max]. The CPU per transition is
+{args.seconds:g} s, {args.rounds} times alternating; median [min, max]. "vs one" is the median of each
+round's ratio to that round's loop (paired, as the other jobs' load drifts). The CPU per transition is
 exact (the scheduler's run time of the main process and of every worker over the window),
-split into the environments' own `step` and `reset`, the workers' rest (pipes, pickling, the
+split into the environments' own `step` and `reset` (env), the workers' rest (pipes, pickling, the
 shared observation buffer) and the main process's rest (the actions, the pipes, batching the
-observations and `info`):
+observations and `info`), all in ms per transition:
 
-| configuration | transitions/s | vs one | CPU ms per transition | of it: env | workers' rest | main's rest |
-|---|---|---|---|---|---|---|
+| configuration | transitions/s | vs one | CPU ms each | env | workers' rest | main's rest | CPU vs one |
+|---|---|---|---|---|---|---|---|
 {table}
 
 - 8 asynchronous environments: **{speedup:.2f}x** one (target >= 1.7x on 2 cores:
@@ -449,8 +459,7 @@ observations and `info`):
   one does: batching the observations and `info` is cheap; waking a process per step is not.
   (3) What several environments per worker would save (measured, not a uavloc API): 8
   environments in 2 async workers of 4 each cost {batched["cpu"]:.2f} ms per transition, so at
-  most {2.0 * one["cpu"] / batched["cpu"]:.2f}x on 2 idle cores; {batched["rate"] / one["rate"]:.2f}x one in
-  this run.
+  most {batched_bound:.2f}x on 2 idle cores; {vs[("batched", 8)]:.2f}x one in this run.
 - Checked and not the cause: a worker's answer to a step (reward, flags and `info`, {found["keys"]:.0f}
   keys) pickles to {found["info_bytes"]:.0f} bytes
   and the observation to {found["obs_bytes"]:.0f}; batching one environment's `info` costs the main
