@@ -414,7 +414,8 @@ def main() -> None:
 
 `python benchmarks/bench_gym.py --episodes {args.episodes} --seconds {args.seconds:g} --rounds {args.rounds}`
 on {machine()}; load average {load_before:.1f} before, {load_after:.1f} after. Other jobs shared the
-2 cores: three long studies at `nice 19`, and other users' jobs at normal priority. The wall
+2 cores: three long studies at `nice 19` (which, as measured below, did not leave this
+benchmark both cores) and other users' jobs at normal priority. The wall
 times include waiting for a core; the CPU times do not. `uavloc/Localize-v0` on Table I (N = 15,
 targets uniform in the area, the default mission settings, random polar actions). One step,
 {len(parts["step"])} steps of {args.episodes} episodes, in milliseconds:
@@ -449,17 +450,19 @@ observations and `info`), all in ms per transition:
   (`sched_autogroup_enabled` = {autogroup()}), so the studies' `nice 19` orders them only within
   their own session: niced processes had {100 * niced / total:.0f}% of the machine's CPU during the
   throughput runs, normal ones {100 * normal / total:.0f}%. (2) The CPU a transition costs:
-  {eight["cpu"]:.2f} ms with 8 async environments against {one["cpu"]:.2f} ms in one loop. On 2
-  idle cores the vector environment could reach at most {bound:.2f}x (twice the cores, over that
-  CPU ratio); with the share this run had, {here:.2f}x. The extra CPU is the step itself run
-  from cold caches (a worker sleeps between steps while others use its core: its `step` and
-  `reset` cost {eight["env"]:.2f} ms against {one["env"]:.2f} ms in the loop; the same loop sleeping
-  1 ms before each step, pipes aside, paid {float(np.median(paused)):.2f} ms), the workers' pipes
-  and the main process's batching. 8 synchronous environments in one process cost about what
-  one does: batching the observations and `info` is cheap; waking a process per step is not.
+  {eight["cpu"]:.2f} ms with 8 async environments against {one["cpu"]:.2f} ms in one loop. With both
+  cores to itself, at this CPU per transition, the vector environment could reach at most
+  {bound:.2f}x (twice the cores, over that CPU ratio); with the share this run had, {here:.2f}x.
+  The extra CPU is the step itself run from cold caches (a worker sleeps between steps while
+  others use its core: its `step` and `reset` cost {eight["env"]:.2f} ms against {one["env"]:.2f} ms
+  in the loop; the same loop sleeping 1 ms before each step, pipes aside, paid
+  {float(np.median(paused)):.2f} ms), the workers' pipes and the main process's batching. 8
+  synchronous environments in one process cost about what one does: batching the observations
+  and `info` is cheap; waking a process per step is not.
   (3) What several environments per worker would save (measured, not a uavloc API): 8
   environments in 2 async workers of 4 each cost {batched["cpu"]:.2f} ms per transition, so at
-  most {batched_bound:.2f}x on 2 idle cores; {vs[("batched", 8)]:.2f}x one in this run.
+  most {batched_bound:.2f}x with both cores; {vs[("batched", 8)]:.2f}x one in this run: fewer pipes and
+  less batching, but each worker still sleeps once per vector step.
 - Checked and not the cause: a worker's answer to a step (reward, flags and `info`, {found["keys"]:.0f}
   keys) pickles to {found["info_bytes"]:.0f} bytes
   and the observation to {found["obs_bytes"]:.0f}; batching one environment's `info` costs the main
