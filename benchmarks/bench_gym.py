@@ -177,8 +177,13 @@ def throughput(kind: str, num_envs: int, seconds: float, seed: int) -> dict[str,
             half = num_envs // 2
             envs = gymnasium.vector.AsyncVectorEnv([lambda: Batch(half)] * 2, autoreset_mode="Disabled")
         else:
+            mode, _, variant = kind.partition("/")  # "async/..." : the async env with other vector kwargs
             envs = gymnasium.make_vec(
-                uavloc.envs.ENV_ID, num_envs=num_envs, vectorization_mode=kind, wrappers=[Timed]
+                uavloc.envs.ENV_ID,
+                num_envs=num_envs,
+                vectorization_mode=mode,
+                vector_kwargs=VARIANTS[variant],
+                wrappers=[Timed],
             )
         envs.action_space.seed(seed)
         envs.reset(
@@ -323,12 +328,28 @@ def suspects() -> dict[str, float]:
     }
 
 
-CONFIGS = (("loop", 1), ("sync", 8), ("async", 2), ("async", 8), ("batched", 8))
+CONFIGS = (
+    ("loop", 1),
+    ("sync", 8),
+    ("async", 2),
+    ("async", 8),
+    ("async/no-shm", 8),
+    ("async/forkserver", 8),
+    ("batched", 8),
+)
+#: The async vector environment's kwargs of each variant: the suspects Gymnasium lets a user change.
+VARIANTS: dict[str, dict] = {
+    "": {},
+    "no-shm": {"shared_memory": False},
+    "forkserver": {"context": "forkserver"},
+}
 LABELS = {
     ("loop", 1): "one environment, a plain loop",
     ("sync", 8): '8 sync environments (`vectorization_mode="sync"`, one process)',
     ("async", 2): '2 async environments (`make_vec`, `vectorization_mode="async"`)',
     ("async", 8): "8 async environments",
+    ("async/no-shm", 8): "8 async, `vector_kwargs={'shared_memory': False}`",
+    ("async/forkserver", 8): "8 async, `vector_kwargs={'context': 'forkserver'}`",
     ("batched", 8): "for comparison, not a uavloc API: 8 environments in 2 async workers of 4",
 }
 
@@ -385,6 +406,8 @@ def main() -> None:
     bound = 2.0 / float(np.median(cpu_vs[("async", 8)]))
     here = float(np.median([k / x for k, x in zip(controls, cpu_vs[("async", 8)], strict=True)]))
     batched_bound = 2.0 / float(np.median(cpu_vs[("batched", 8)]))
+    no_shm = float(np.median(cpu_vs[("async/no-shm", 8)]))
+    forkserver = float(np.median(cpu_vs[("async/forkserver", 8)]))
 
     rows = "\n".join(
         stats_row(name, parts[key], "ms")
@@ -463,10 +486,12 @@ observations and `info`), all in ms per transition:
   environments in 2 async workers of 4 each cost {batched["cpu"]:.2f} ms per transition, so at
   most {batched_bound:.2f}x with both cores; {vs[("batched", 8)]:.2f}x one in this run: fewer pipes and
   less batching, but each worker still sleeps once per vector step.
-- Checked and not the cause: a worker's answer to a step (reward, flags and `info`, {found["keys"]:.0f}
-  keys) pickles to {found["info_bytes"]:.0f} bytes
-  and the observation to {found["obs_bytes"]:.0f}; batching one environment's `info` costs the main
-  process {found["batch_us"]:.0f} us (hot). Each worker runs {found["threads"]:.0f} thread (no BLAS, OpenMP or
+- Checked and not the cause: the observations through pipes instead of shared memory
+  ({no_shm:.2f}x the loop's CPU) or workers started by a fork server instead of forked from the
+  main process ({forkserver:.2f}x). A worker's answer to a step (reward, flags and `info`,
+  {found["keys"]:.0f} keys) pickles to {found["info_bytes"]:.0f} bytes and the observation to
+  {found["obs_bytes"]:.0f}; batching one environment's `info` costs the main process
+  {found["batch_us"]:.0f} us (hot). Each worker runs {found["threads"]:.0f} thread (no BLAS, OpenMP or
   numba pool). The workers' start: from a new process, `make_vec` of 8 async environments to
   their first step took {starts[False]:.1f} s when each worker loaded the geometry kernels and the
   session's lazy imports itself, {starts[True]:.1f} s now that making the first environment does it

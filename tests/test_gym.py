@@ -377,3 +377,18 @@ def test_making_the_env_loads_the_kernels_that_forked_workers_inherit():
     env = {**os.environ, "UAVLOC_GEOMETRY": "compiled"}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)
     assert out.stdout.split() == ["0", "True", "True"]
+
+
+def test_a_failing_warm_up_leaves_the_environment_to_report_its_own_errors(monkeypatch):
+    from uavloc.envs import localize
+
+    def refuse(self, action):
+        raise RuntimeError("the probe's step failed")
+
+    monkeypatch.setattr(localize, "_warm", False)
+    monkeypatch.setattr(LocalizeEnv, "step", refuse)
+    env = LocalizeEnv(scenario=SHORT)  # the probe's failure is no error of the construction
+    assert localize._warm is True
+    with pytest.raises(RuntimeError, match="probe's step failed"):
+        env.reset(seed=0)
+        env.step(np.zeros(2, dtype=np.float32))
