@@ -14,8 +14,10 @@ of BENCHMARKS.md.
    for ``--seconds`` of wall time with random actions, episodes resetting as they end (the
    resets' time is part of the throughput; the autoreset steps are not transitions). The runs
    alternate, ``--rounds`` times, and the medians are compared, with the exact CPU per
-   transition over all processes and where it goes. Target: 8 asynchronous environments >= 1.7x
-   one. The control, in the same run: what 8 busy processes get of the cores against one.
+   transition over all processes and where it goes; also the async options a user can choose
+   (no shared memory, the forkserver context) and, for comparison, 8 environments in 2 async
+   workers of 4. Target: 8 asynchronous environments >= 1.7x one. The controls, in the same run:
+   what 8 busy processes get of the cores against one, and the step's CPU in a loop that sleeps.
 3. **The suspects, checked.** The pickled size of ``info`` and of the observation, the main
    process's cost of batching ``info``, the threads per worker, and the workers' start with and
    without :func:`uavloc.envs.localize.warm_up`.
