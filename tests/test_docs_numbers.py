@@ -39,3 +39,36 @@ def test_every_quoted_time_is_the_measured_one(doc):
         seconds = float(q.group("value")) * (60 if q.group("unit") == "min" else 1)
         # 20%, and the rounding to whole seconds of a short command
         assert abs(seconds - walls[name]) <= 0.2 * walls[name] + 0.5, (doc, name, seconds, walls[name])
+
+
+def _study_numbers():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("study_numbers", ROOT / "scripts" / "study_numbers.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_study_md_says_what_the_committed_study_report_shows():
+    assert _study_numbers().main(["--check"]) == 0
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "named"),
+    [
+        ("is 16% below the orbit", "is 15% below the orbit", "15%"),  # a derived comparison
+        ("travel-limited oracle\n  (0.402 m)", "travel-limited oracle\n  (0.412 m)", "0.412"),  # a median
+        ("| **exact** | 200 |", "| **exact** | 201 |", "leaderboard"),  # a generated table
+        ("on 74-95% of the targets", "on 74-92% of the targets", "92%"),  # the held-out copy
+    ],
+)
+def test_a_study_md_that_drifted_fails_the_check(tmp_path, monkeypatch, capsys, old, new, named):
+    module = _study_numbers()
+    text = (ROOT / "STUDY.md").read_text(encoding="utf-8")
+    assert old in text
+    tampered = tmp_path / "STUDY.md"
+    tampered.write_text(text.replace(old, new, 1), encoding="utf-8")
+    monkeypatch.setattr(module, "STUDY", tampered)
+    assert module.main(["--check"]) == 1
+    assert named in capsys.readouterr().err
