@@ -18,7 +18,8 @@ The first form copies ``report.md`` to ``docs/study_report.md`` (its figures to
 quotes that no table prints, each computed from the database or the report, with what it is),
 and rewrites STUDY.md's generated tables. ``--check`` renders the tables again from the committed
 copies, recomputes the numbers derived from the report, and fails on any table that differs or
-any number of the prose that is in none of them (``tests/test_docs_numbers.py`` runs it).
+any number of its prose, or of README.md's bullet on the study, that is in none of them
+(``tests/test_docs_numbers.py`` runs it).
 """
 
 from __future__ import annotations
@@ -340,10 +341,18 @@ def check(numbers: dict) -> list[str]:
         if numbers.get(key, {}).get("value") != item["value"]:
             problems.append(f"docs/study_numbers.json's {key} is not {item['value']!r} ({item['what']})")
     ok = allowed(report, blocks.values(), numbers)
-    for n in prose_numbers(study):
-        if n not in ok and not (n.isdigit() and int(n) <= SMALL):
-            problems.append(f"STUDY.md states {n}, which no committed copy of the study shows")
+    for doc, text in (("STUDY.md", study), ("README.md", readme_claim())):
+        for n in prose_numbers(text):
+            if n not in ok and not (n.isdigit() and int(n) <= SMALL):
+                problems.append(f"{doc} states {n}, which no committed copy of the study shows")
     return problems
+
+
+def readme_claim() -> str:
+    """README.md's summary of the default study: its bullet on the ``exact`` planner."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    start = text.index("- **`exact`, the recommended online planner**")
+    return text[start : text.index("\n- ", start)]
 
 
 def main(argv: list[str] | None = None) -> int:
