@@ -4,7 +4,7 @@ Each command runs as a user runs it, a fresh process in a scratch directory, ``-
 the section ``commands`` of BENCHMARKS.md gets the median wall time, the CPU time of the process
 and its children (which machine load does not inflate), and the load average when it ran::
 
-    python benchmarks/bench_commands.py                  # reproduce, reproduce --seeds 30, tutorial study
+    python benchmarks/bench_commands.py                  # reproduce (warm and first), --seeds 30, tutorial study
     python benchmarks/bench_commands.py --tests --study  # also the fast test tier and the default study
 
 README.md quotes these rows after a ``<!-- time: NAME -->`` marker, and this script rewrites the
@@ -30,11 +30,15 @@ from _report import ROOT, machine, write_section
 
 #: name -> (command, what it is). ``{tmp}`` is a fresh scratch directory per run.
 #: How many processes of each command compute at once (for the estimate on an idle machine).
-PARALLEL = {"reproduce": 1, "reproduce-30": 2, "tutorial-study": 2, "tests": 2, "study": 2}
+PARALLEL = {"reproduce": 1, "reproduce-first": 1, "reproduce-30": 2, "tutorial-study": 2, "tests": 2, "study": 2}
 COMMANDS: dict[str, tuple[list[str], str]] = {
     "reproduce": (
         ["uavloc", "reproduce", "--out", "{tmp}/r"],
         "one seed, the paper's four schemes and `exact`",
+    ),
+    "reproduce-first": (
+        ["env", "UAVLOC_KERNEL_CACHE={tmp}/kernels", "uavloc", "reproduce", "--out", "{tmp}/r"],
+        "the same, the first time after installing: the kernels compile into an empty cache",
     ),
     "reproduce-30": (
         ["uavloc", "reproduce", "--seeds", "30", "--out", "{tmp}/r"],
