@@ -4,7 +4,7 @@ Each command runs as a user runs it, a fresh process in a scratch directory, ``-
 the section ``commands`` of BENCHMARKS.md gets the median wall time, the CPU time of the process
 and its children (which machine load does not inflate), and the load average when it ran::
 
-    python benchmarks/bench_commands.py                  # reproduce (warm and first), --seeds 30, tutorial study
+    python benchmarks/bench_commands.py                  # reproduce (and its first run), --seeds 30, tutorial
     python benchmarks/bench_commands.py --tests --study  # also the fast test tier and the default study
 
 README.md quotes these rows after a ``<!-- time: NAME -->`` marker, and this script rewrites the
@@ -30,7 +30,14 @@ from _report import ROOT, machine, write_section
 
 #: name -> (command, what it is). ``{tmp}`` is a fresh scratch directory per run.
 #: How many processes of each command compute at once (for the estimate on an idle machine).
-PARALLEL = {"reproduce": 1, "reproduce-first": 1, "reproduce-30": 2, "tutorial-study": 2, "tests": 2, "study": 2}
+PARALLEL = {
+    "reproduce": 1,
+    "reproduce-first": 1,
+    "reproduce-30": 2,
+    "tutorial-study": 2,
+    "tests": 2,
+    "study": 2,
+}
 COMMANDS: dict[str, tuple[list[str], str]] = {
     "reproduce": (
         ["uavloc", "reproduce", "--out", "{tmp}/r"],
