@@ -101,8 +101,9 @@ def main() -> None:
             f'| in process, warm: best of 5 calls (the "chebyshev" section\'s way) | {us(warm)} |',
             "",
             f"The first call on a fresh region costs {np.median(cold) / np.median(warm):.2f}x a warm one "
-            "(the region's arrays and the solver's code not yet in the CPU's caches; there is no cache of "
-            "uavloc's to fill first). Called as the command calls it, after the previous region's exact "
+            "(the region's arrays and the solver's code not yet in the CPU's caches; the one-time load of "
+            "the compiled kernels is done before the first request is timed). Called as the command calls "
+            "it, after the previous region's exact "
             f"circle, it costs {np.median(interleaved) / np.median(warm):.2f}x, and in `--batch` "
             f"{np.median(cli) / np.median(warm):.2f}x: the exact circle between two relaxed ones and a fresh "
             "process are what a caller pays on top. The exact circle's `solve_us.exact` median is "

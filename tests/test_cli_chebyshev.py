@@ -311,3 +311,23 @@ def test_certified_near_the_coordinate_limit(radius_m):
     for value in (far["radius"], far["lower_bound"]):
         assert value == pytest.approx(strips, abs=0.01 / radius_m + 1e-9)
     assert math.dist(far["center"], target) <= strips + 1e-6  # the circle sits on the target's region
+
+
+def test_the_one_time_setup_is_not_charged_to_the_first_request():
+    # solve_request warms the compiled kernels (and the solver) on a fixed region of its own
+    # before it times a request; the answer must be the one a direct computation gives.
+    from uavloc.interfaces.formats import chebyshev_io
+
+    region = ConfidenceRegion(
+        np.array([[0.0, 0.0], [300.0, 0.0], [0.0, 300.0]]), np.full(3, 180.0), np.full(3, 260.0)
+    )
+    chebyshev_io._warm_up.cache_clear()
+    answer = solve_request(region)
+    assert chebyshev_io._warm_up.cache_info().currsize == 1  # done once, before the request
+    assert answer["exact"]["radius"] == chebyshev_circle(region).radius_m
+    assert answer["relaxed"]["radius"] == relaxed_fast(region).radius_m
+    again = solve_request(region)
+    assert chebyshev_io._warm_up.cache_info().hits >= 1
+    assert {k: v for k, v in again.items() if k != "solve_us"} == {
+        k: v for k, v in answer.items() if k != "solve_us"
+    }

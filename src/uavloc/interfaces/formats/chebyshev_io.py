@@ -39,7 +39,7 @@ import math
 import os
 import stat
 import time
-from functools import lru_cache
+from functools import cache, lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -252,12 +252,27 @@ def _finite_or_none(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+@cache
+def _warm_up(method: str) -> None:
+    """Solve a small fixed region once per process and method, before any request is timed.
+
+    The first call of a process loads the compiled kernels from their cache (and, for ``sdp``,
+    sets up the conic solver): a one-time cost that ``solve_us`` would otherwise charge to the
+    first request, which a caller then reads as the solve being slow.
+    """
+    w = np.array([[0.0, 0.0], [100.0, 0.0], [0.0, 100.0]])
+    region = ConfidenceRegion(w, np.full(3, 50.0), np.full(3, 80.0))
+    relaxed_circle(region, method)
+    chebyshev_circle(region)
+
+
 def solve_request(
     region: ConfidenceRegion, method: str = "fast", coverage: float | None = None
 ) -> dict[str, Any]:
     """Compute the response object for one region (with ``coverage``, its stated coverage)."""
     if method not in METHODS:
         raise InputError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    _warm_up(method)
     t0 = time.perf_counter()
     relaxed = relaxed_circle(region, method)
     t1 = time.perf_counter()
