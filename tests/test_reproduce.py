@@ -262,3 +262,26 @@ def test_a_failing_output_keeps_the_others(tmp_path, capsys, monkeypatch):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["not_produced"] == {"fig3_trajectories.png": "ValueError: cannot draw this"}
     assert f"the {len(written)} other file(s) are in" in err
+
+
+def test_fig2_says_beyond_the_view_only_when_no_arc_of_the_relaxed_circle_is_drawn():
+    # Against dense sampling of the circle: some sampled point in the window iff the arc is in
+    # view (up to the sampling's resolution, so circles that graze the window are skipped).
+    import numpy as np
+
+    from uavloc.experiments.plots import _arc_in_window
+
+    rng = np.random.default_rng(11)
+    lo, hi = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+    theta = np.linspace(0.0, 2.0 * np.pi, 20001)
+    checked = 0
+    for _ in range(400):
+        c = rng.uniform(-4.0, 4.0, 2)
+        r = float(rng.uniform(0.05, 8.0))
+        pts = c + r * np.stack([np.cos(theta), np.sin(theta)], axis=1)
+        margin = np.min(np.max(np.abs(pts) - 1.0, axis=1))  # < 0: some point strictly inside
+        if abs(margin) < 1e-2:
+            continue
+        assert _arc_in_window(c, r, lo, hi) == (margin < 0), (c, r)
+        checked += 1
+    assert checked > 300

@@ -110,6 +110,15 @@ def _shade_region(
     )
 
 
+def _arc_in_window(center: np.ndarray, radius: float, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Whether some of the circle's line crosses the window ``[lo, hi]`` (so the reader sees it)."""
+    c = np.asarray(center, dtype=float)
+    nearest = float(np.hypot(*(np.clip(c, lo, hi) - c)))
+    corners = np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]])
+    farthest = float(np.max(np.hypot(*(corners - c).T)))
+    return nearest <= radius <= farthest
+
+
 def _region_panel(
     ax: Axes, summary: RegionSummary, waypoints: np.ndarray, target: np.ndarray, title: str
 ) -> None:
@@ -143,7 +152,7 @@ def _region_panel(
                 ls="--",
                 color="tab:red",
                 label=f"relaxed circle, R = {rel.radius_m:.3g} m"
-                + (" (beyond the view)" if rel.radius_m > 1.3 * half else ""),
+                + ("" if _arc_in_window(rel.center_m, rel.radius_m, lo, hi) else " (beyond the view)"),
             )
         )
     if bounded:

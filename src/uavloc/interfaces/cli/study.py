@@ -29,7 +29,10 @@ def sweep(
     ] = None,
     planners: Annotated[
         str | None,
-        typer.Option(metavar="NAME,...", help="Comma-separated planners, of {planners} (default: all but policy, which needs a trained model)."),
+        typer.Option(
+            metavar="NAME,...",
+            help="Comma-separated planners, of {planners} (default: all but policy, which needs a model).",
+        ),
     ] = None,
     targets: Annotated[int | None, typer.Option(help="Number of random targets in the area.")] = None,
     seeds: Annotated[int | None, typer.Option(help="Seeds per scenario and planner.")] = None,
