@@ -102,10 +102,12 @@ def reproduce(
         files += ["seeds.csv", "fig5_seeds.png", "claims.md"]
     wrote(f"{', '.join(files)} in {out}/ in {time.perf_counter() - t0:.1f} s")
     print(f"seed {seed}, final waypoint:")
+    width = max(10, *(len(name) for name in summary["schemes"]))  # the columns line up
     for name, fin in summary["schemes"].items():
         print(
-            f"  {name:10s} R_relaxed = {fmt_m(fin['R_relaxed'])} m   R_exact = {fmt_m(fin['R_exact'])} m   "
-            f"err = {fmt_m(fin['err'])} m" + ("   (empty region)" if fin.get("empty") else "")
+            f"  {name:{width}s} R_relaxed = {fmt_m(fin['R_relaxed'])} m   "
+            f"R_exact = {fmt_m(fin['R_exact'])} m   err = {fmt_m(fin['err'])} m"
+            + ("   (empty region)" if fin.get("empty") else "")
         )
     final = (summary.get("seeds") or {}).get("final")
     if final:
@@ -113,7 +115,7 @@ def reproduce(
         for name, fin in final.items():
             empty = f"   ({fin['empty']} empty)" if fin.get("empty") else ""
             print(
-                f"  {name:10s} R_relaxed = {fmt_m(fin['R_relaxed']['median'])} m   "
+                f"  {name:{width}s} R_relaxed = {fmt_m(fin['R_relaxed']['median'])} m   "
                 f"R_exact = {fmt_m(fin['R_exact']['median'])} m   err = {fmt_m(fin['err']['median'])} m"
                 + empty
             )
