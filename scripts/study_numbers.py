@@ -245,6 +245,8 @@ def db_numbers(db: Path) -> dict[str, dict[str, str]]:
         p: float(np.median([e.wall_s for e in episodes if e.planner == p]))
         for p in {e.planner for e in episodes}
     }
+    for p, s in walls.items():
+        out[f"episode_s_{p}"] = (f"{s:.3g}", f"{p}'s median episode time, s (sweep --dry-run's reference)")
     fast, slow = min(walls, key=walls.get), max(walls, key=walls.get)
     out["episode_s_fastest"] = (f"{walls[fast]:.2g} s ({fast})", "the smallest median episode time, one core")
     out["episode_s_slowest"] = (f"{walls[slow]:.2g} s ({slow})", "the largest median episode time, one core")

@@ -416,7 +416,8 @@ def test_dry_run_counts_without_flying_or_creating(tmp_path, capsys):
     assert main(["sweep", str(cfg), "--db", str(db), "--dry-run", "--workers", "1"]) == 0
     first, estimate = capsys.readouterr().out.splitlines()
     assert first == f"12 episode(s) in the sweep; 0 already in {db}; 12 to fly on 1 local worker(s)"
-    assert estimate.startswith("estimated time: no stored episode of ") and "to time it by" in estimate
+    # Nothing stored yet: the built-in planners are timed by the default study's medians.
+    assert estimate.startswith("estimated time: about ") and "the default study's medians" in estimate
     assert not db.exists()
     assert main(["sweep", str(cfg), "--db", str(db), "--workers", "1", "--seeds", "1"]) == 0
     capsys.readouterr()
@@ -480,3 +481,36 @@ def test_plain_progress_lines_where_nobody_watches_a_terminal(monkeypatch):
     with progress.PlainProgress("reproduce", "steps", 30.0, quiet) as bar:  # a short run says nothing
         bar.advance(bar.add_task("run", total=3), 3)
     assert quiet.getvalue() == ""
+
+
+def test_dry_run_reference_times_are_the_default_study_s():
+    # The reference medians are those scripts/study_numbers.py computed from the committed study.
+    import json
+    from pathlib import Path
+
+    from uavloc.experiments.estimate import REFERENCE_EPISODE_S
+    from uavloc.planners import BUILTIN_PLANNERS
+
+    numbers = json.loads((Path(__file__).parents[1] / "docs" / "study_numbers.json").read_text())
+    assert set(REFERENCE_EPISODE_S) == set(BUILTIN_PLANNERS)
+    for planner, seconds in REFERENCE_EPISODE_S.items():
+        assert f"{seconds:.3g}" == numbers[f"episode_s_{planner}"]["value"], planner
+
+
+def test_dry_run_without_stored_episodes_uses_the_reference_scaled_to_the_waypoints():
+    from uavloc.experiments.estimate import REFERENCE_EPISODE_S, estimate
+    from uavloc.experiments.sweep import load_sweep
+
+    config, spec = load_sweep(
+        {
+            "sweep": {"planners": ["orbit", "exact"], "targets": 3, "seeds": 2, "seed": 1},
+            "scenario": {"num_waypoints": 5},
+        },
+        "t.toml",
+        {},
+    )
+    got = estimate(None, config, spec, 2)
+    assert got.to_fly == {"orbit": 6, "exact": 6} and not got.unknown
+    assert set(got.reference) == {"orbit", "exact"}
+    expected = 6 * (REFERENCE_EPISODE_S["orbit"] + REFERENCE_EPISODE_S["exact"]) * 5 / 15 / 2
+    assert got.seconds == pytest.approx(expected, rel=1e-12)

@@ -117,7 +117,16 @@ def sweep(
             if guess.unknown:
                 missing = f"no stored episode of {', '.join(guess.unknown)} to time it by"
                 known = f"{known} for the others; {missing}" if known else missing
-            print(f"estimated time: {known} (medians of the episodes in {db})")
+            source = f"medians of the episodes in {db}"
+            if guess.reference:
+                names = ", ".join(guess.reference)
+                table1 = "the default study's medians, Table I on a 2-core machine"
+                source = (
+                    f"{source}; for {names}: {table1}"
+                    if len(guess.reference) < sum(1 for n in guess.to_fly.values() if n)
+                    else f"no episode in {db} yet: {table1}"
+                )
+            print(f"estimated time: {known} ({source})")
         return
     from uavloc.interfaces.cli.progress import progress_bar
 
