@@ -172,7 +172,8 @@ def _region_panel(
     )
     near = waypoints[np.all((waypoints >= lo) & (waypoints <= hi), axis=1)]
     if len(near):
-        ax.plot(near[:, 0], near[:, 1], "k^", ms=5, label="waypoints in view")
+        # Hollow and on top: a UAV that hovers at its estimate would hide a black marker under the x.
+        ax.plot(near[:, 0], near[:, 1], "^", ms=6, mfc="white", mec="k", zorder=5, label="waypoints in view")
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
