@@ -285,3 +285,13 @@ def test_fig2_says_beyond_the_view_only_when_no_arc_of_the_relaxed_circle_is_dra
         assert _arc_in_window(c, r, lo, hi) == (margin < 0), (c, r)
         checked += 1
     assert checked > 300
+
+
+def test_the_console_columns_line_up_for_a_long_scheme_name(tmp_path, capsys):
+    cfg = tmp_path / "short.toml"
+    cfg.write_text('[scenario]\nnum_waypoints = 2\n\n[mission]\nestimator = "exact"\nscore_ml = false\n')
+    args = ["--config", str(cfg), "--schemes", "orbit,oracle-ring", "--out", str(tmp_path / "o")]
+    assert main(["reproduce", *args]) == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if "R_relaxed =" in line]
+    assert [r.split()[0] for r in rows] == ["orbit", "oracle-ring"]
+    assert len({r.index("R_relaxed =") for r in rows}) == 1  # one column, whatever the name
