@@ -262,3 +262,36 @@ def test_a_failing_output_keeps_the_others(tmp_path, capsys, monkeypatch):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["not_produced"] == {"fig3_trajectories.png": "ValueError: cannot draw this"}
     assert f"the {len(written)} other file(s) are in" in err
+
+
+def test_fig2_says_beyond_the_view_only_when_no_arc_of_the_relaxed_circle_is_drawn():
+    # Against dense sampling of the circle: some sampled point in the window iff the arc is in
+    # view (up to the sampling's resolution, so circles that graze the window are skipped).
+    import numpy as np
+
+    from uavloc.experiments.plots import _arc_in_window
+
+    rng = np.random.default_rng(11)
+    lo, hi = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+    theta = np.linspace(0.0, 2.0 * np.pi, 20001)
+    checked = 0
+    for _ in range(400):
+        c = rng.uniform(-4.0, 4.0, 2)
+        r = float(rng.uniform(0.05, 8.0))
+        pts = c + r * np.stack([np.cos(theta), np.sin(theta)], axis=1)
+        margin = np.min(np.max(np.abs(pts) - 1.0, axis=1))  # < 0: some point strictly inside
+        if abs(margin) < 1e-2:
+            continue
+        assert _arc_in_window(c, r, lo, hi) == (margin < 0), (c, r)
+        checked += 1
+    assert checked > 300
+
+
+def test_the_console_columns_line_up_for_a_long_scheme_name(tmp_path, capsys):
+    cfg = tmp_path / "short.toml"
+    cfg.write_text('[scenario]\nnum_waypoints = 2\n\n[mission]\nestimator = "exact"\nscore_ml = false\n')
+    args = ["--config", str(cfg), "--schemes", "orbit,oracle-ring", "--out", str(tmp_path / "o")]
+    assert main(["reproduce", *args]) == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if "R_relaxed =" in line]
+    assert [r.split()[0] for r in rows] == ["orbit", "oracle-ring"]
+    assert len({r.index("R_relaxed =") for r in rows}) == 1  # one column, whatever the name

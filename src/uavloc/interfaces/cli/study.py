@@ -36,7 +36,10 @@ def sweep(
     ] = None,
     planners: Annotated[
         str | None,
-        typer.Option(metavar="NAME,...", help="Comma-separated planners, of {planners} (default: all)."),
+        typer.Option(
+            metavar="NAME,...",
+            help="Comma-separated planners, of {planners} (default: all but policy, which needs a model).",
+        ),
     ] = None,
     targets: Annotated[int | None, typer.Option(help="Number of random targets in the area.")] = None,
     seeds: Annotated[int | None, typer.Option(help="Seeds per scenario and planner.")] = None,
@@ -121,7 +124,16 @@ def sweep(
             if guess.unknown:
                 missing = f"no stored episode of {', '.join(guess.unknown)} to time it by"
                 known = f"{known} for the others; {missing}" if known else missing
-            print(f"estimated time: {known} (medians of the episodes in {db})")
+            source = f"medians of the episodes in {db}"
+            if guess.reference:
+                names = ", ".join(guess.reference)
+                table1 = "the default study's medians, Table I on a 2-core machine"
+                source = (
+                    f"{source}; for {names}: {table1}"
+                    if len(guess.reference) < sum(1 for n in guess.to_fly.values() if n)
+                    else f"no episode in {db} yet: {table1}"
+                )
+            print(f"estimated time: {known} ({source})")
         return
     from uavloc.interfaces.cli.progress import progress_bar
 
