@@ -79,7 +79,9 @@ def fresh(region: ConfidenceRegion) -> ConfidenceRegion:
 
 
 def _fields(arcs, keep):
-    return (arcs.centers_m[keep], arcs.radii_m[keep], arcs.outer[keep], arcs.annulus[keep], arcs.endpoints_m[keep])
+    return tuple(
+        getattr(arcs, name)[keep] for name in ("centers_m", "radii_m", "outer", "annulus", "endpoints_m")
+    )
 
 
 def _in_region(region: ConfidenceRegion, points: np.ndarray, tol: float) -> bool:

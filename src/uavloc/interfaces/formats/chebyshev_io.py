@@ -39,7 +39,7 @@ import math
 import os
 import stat
 import time
-from functools import cache, lru_cache
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
