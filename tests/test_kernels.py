@@ -127,13 +127,18 @@ def assert_same_arcs(region: ConfidenceRegion) -> None:
 def assert_same_circle(region: ConfidenceRegion) -> None:
     a = chebyshev_circle(fresh(region), geometry="compiled")
     b = chebyshev_circle(fresh(region), geometry="numpy")
-    assert (a is None) == (b is None)
+    tol = TOL_REL * region.length_scale_m
+    if (a is None) != (b is None):
+        # Circles that only touch (zero-width annuli meeting at a point) leave a region of one
+        # point, or none: rounding decides. Then the other path's region is that point.
+        point = a if b is None else b
+        assert point.radius_m <= tol and _in_region(region, np.array([point.center_m]), tol)
+        return
     if a is None:
         return
     if math.isinf(b.radius_m):
         assert math.isinf(a.radius_m)
         return
-    tol = TOL_REL * region.length_scale_m
     assert abs(a.radius_m - b.radius_m) <= tol
     assert abs(a.lower_bound_m - b.lower_bound_m) <= tol
     assert math.dist(a.center_m, b.center_m) <= tol
