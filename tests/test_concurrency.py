@@ -52,7 +52,7 @@ def test_report_in_a_loop_against_a_live_sweep(tmp_path, capsys):
     # Long enough (alg1's ACO, N = 10: several seconds) for reports to run while it writes.
     cfg.write_text(CONFIG.replace("num_waypoints = 3", "num_waypoints = 10"))
     db = tmp_path / "live.db"
-    cmd = _sweep_cmd(cfg, db, 40, workers=2, planners="orbit,alg1")
+    cmd = _sweep_cmd(cfg, db, 120, workers=2, planners="orbit,alg1")
     sweep = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     reports = 0
     deadline = time.time() + 240
@@ -64,8 +64,8 @@ def test_report_in_a_loop_against_a_live_sweep(tmp_path, capsys):
             out = tmp_path / f"rep{reports % 2}"
             code = main(["report", str(db), "--out", str(out), "--no-teleport", "--force"])
             _, err = capsys.readouterr()
-            if code == 2 and "holds no finished episodes" in err:
-                continue
+            if code == 2 and ("holds no finished episodes" in err or "is empty, not a study database" in err):
+                continue  # the sweep has just created its file, or has not finished an episode
             assert code == 0, err
             stated = int(re.search(r"from (\d+) episodes", err).group(1))
             rows = list(csv.DictReader((out / "episodes.csv").open()))

@@ -69,7 +69,8 @@ def test_a_full_mission_ends_with_the_radius_an_offline_replay_of_its_journal_gi
 @pytest.mark.slow
 def test_ctrl_c_holds_and_keeps_the_journal_and_a_crash_resumes_the_same_mission(tmp_path, capsys):
     journal = tmp_path / "flight.jsonl"
-    cfg = config(tmp_path, scenario={"num_waypoints": 5}, link_timeout_s=6.0)
+    planned = 12  # long enough that the flight is still on when the signal lands on a loaded machine
+    cfg = config(tmp_path, scenario={"num_waypoints": planned}, link_timeout_s=6.0)
     with vehicle(SCALE) as url:
         args = fly_args(url, journal, cfg, SCALE)
         first = subprocess.Popen([*PROGRAM, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -90,8 +91,8 @@ def test_ctrl_c_holds_and_keeps_the_journal_and_a_crash_resumes_the_same_mission
         second.wait(timeout=30)
         out = answer(run(args, capsys))
     rows = measures(journal)
-    assert [e["seq"] for e in rows] == list(range(8))  # every step once, none lost, none twice
-    assert out["measurements"] == 8
+    assert [e["seq"] for e in rows] == list(range(3 + planned))  # every step once, none lost, none twice
+    assert out["measurements"] == 3 + planned
     contents = read_journal(journal)
     replayed = OnlinePlanner.replay(contents.header, contents.events)
     assert replayed.estimate().exact.radius_m == out["exact"]["radius"]

@@ -251,7 +251,11 @@ class Store:
         try:
             conn = sqlite3.connect(self._uri(mode="rwc"), uri=True, timeout=30.0)
             if fresh:
-                conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+                # The mark and the tables in one transaction: a reader of a study being created
+                # sees an empty file or a complete study, never a uavloc file without its tables.
+                conn.executescript(
+                    f"BEGIN IMMEDIATE; PRAGMA application_id = {APPLICATION_ID}; {SCHEMA} COMMIT;"
+                )
             conn.execute("PRAGMA journal_mode=WAL")
             conn.execute("PRAGMA synchronous=NORMAL")
             conn.execute("PRAGMA foreign_keys=ON")
