@@ -315,9 +315,10 @@ def render_markdown(rows: Sequence[dict[str, str]], targets_planned: int = 200) 
             for p in PLANNERS
         )
         + (
-            f". The run was stopped before {targets_planned} targets (the machine was shared): with so "
-            "few targets the Wilson intervals are wide, and the verdict below is weak evidence."
-            if counts and max(counts) < targets_planned
+            f". The run was stopped before every cell reached {targets_planned} targets (the CPU time "
+            "available): each table gives its cells' n, and the Wilson intervals of the smaller cells "
+            "are correspondingly wider."
+            if counts and min(counts) < targets_planned
             else "."
         ),
         "",
