@@ -129,6 +129,12 @@ def _run(connect, planner, radar_of, journal, cfg, geojson, tlog, seed, takeoff,
         autopilot=st.autopilot,
     )
     flight = Flight(link, cfg, clock, new_session, radar_of, planner, journal, takeoff, _note)
+    from uavloc.kernels import geometry
+
+    if geometry() == "compiled":  # load the region's kernels on the ground, not between waypoints
+        from uavloc.region.warm import warm_kernels
+
+        warm_kernels()
     try:
         try:
             session = flight.run()
