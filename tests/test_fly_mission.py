@@ -73,16 +73,18 @@ def test_ctrl_c_holds_and_keeps_the_journal_and_a_crash_resumes_the_same_mission
     cfg = config(tmp_path, scenario={"num_waypoints": planned}, link_timeout_s=6.0)
     with vehicle(SCALE) as url:
         args = fly_args(url, journal, cfg, SCALE)
-        first = subprocess.Popen([*PROGRAM, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        # A shell runs a background job with SIGINT ignored, and a child inherits that: a test run
+        # started so must still give the flight the Ctrl-C a pilot's terminal gives it.
+        first = subprocess.Popen(
+            [*PROGRAM, *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+        )
         wait_for_measures(journal, 3, first)
         first.send_signal(signal.SIGINT)  # Ctrl-C
-        try:
-            _, err = first.communicate(timeout=5)
-        except subprocess.TimeoutExpired:
-            # Under load in CI a single SIGINT was once seen not to end the flight (cause not
-            # found; docs/field.md says so): press Ctrl-C again, as a pilot would.
-            first.send_signal(signal.SIGINT)
-            _, err = first.communicate(timeout=60)
+        _, err = first.communicate(timeout=60)
         assert first.returncode == 130, err
         last = err.strip().splitlines()[-1]
         assert last.startswith("error: interrupted; the vehicle was told to hold at (")
