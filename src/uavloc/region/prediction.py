@@ -212,13 +212,7 @@ def exact_predictions(
             outer,
         )
         return Predicted(radius, area)
-    radius, area = np.zeros(len(u)), np.zeros(len(u))
-    for c, (center, i, o) in enumerate(zip(u, inner, outer, strict=True)):
-        predicted = add_annulus(arcs, center, float(i), float(o), geometry=geometry)
-        circle = chebyshev_circle(predicted, geometry=geometry)
-        radius[c] = 0.0 if circle is None else circle.radius_m
-        area[c] = area_m2(predicted)
-    return Predicted(radius, area)
+    return _one_by_one(arcs, u, inner, outer, geometry)
 
 
 def tolerant_predictions(
@@ -252,6 +246,13 @@ def tolerant_predictions(
             region.centers_m, region.inner_m, region.outer_m, np.int64(region.max_misses), u, inner, outer
         )
         return Predicted(radius, area)
+    return _one_by_one(arcs, u, inner, outer, geometry)
+
+
+def _one_by_one(
+    arcs: Arcs, u: FloatArray, inner: FloatArray, outer: FloatArray, geometry: GeometryPath | None
+) -> Predicted:
+    """The reference of both predictions: each region built, its exact circle and area taken."""
     radius, area = np.zeros(len(u)), np.zeros(len(u))
     for c, (center, i, o) in enumerate(zip(u, inner, outer, strict=True)):
         predicted = add_annulus(arcs, center, float(i), float(o), geometry=geometry)
